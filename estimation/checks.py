@@ -1,0 +1,63 @@
+"""Checks of parameter values, used by the frozen parameter dataclasses of every package.
+
+Each check raises :class:`~estimation.errors.ConfigError` naming the field, the value and
+the expectation. They run once, at construction, never inside the 1 kHz loop.
+"""
+
+from __future__ import annotations
+
+import math
+
+from estimation.errors import ConfigError
+
+__all__ = ["finite", "positive", "non_negative", "nonzero", "integer_at_least", "in_range"]
+
+
+def finite(key: str, value: object) -> float:
+    """``value`` as a float, which must be a finite real number (bools are refused)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(key, value, "a real number")
+    if not math.isfinite(value):
+        raise ConfigError(key, value, "a finite number")
+    return float(value)
+
+
+def positive(key: str, value: object) -> float:
+    """A finite number > 0."""
+    v = finite(key, value)
+    if v <= 0.0:
+        raise ConfigError(key, value, "a number > 0")
+    return v
+
+
+def non_negative(key: str, value: object) -> float:
+    """A finite number >= 0."""
+    v = finite(key, value)
+    if v < 0.0:
+        raise ConfigError(key, value, "a number >= 0")
+    return v
+
+
+def nonzero(key: str, value: object) -> float:
+    """A finite number != 0."""
+    v = finite(key, value)
+    if v == 0.0:
+        raise ConfigError(key, value, "a nonzero number")
+    return v
+
+
+def integer_at_least(key: str, value: object, minimum: int) -> int:
+    """An integer >= ``minimum`` (bools and floats are refused)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(key, value, f"an integer >= {minimum}")
+    if value < minimum:
+        raise ConfigError(key, value, f"an integer >= {minimum}")
+    return value
+
+
+def in_range(key: str, value: object, low: float, high: float) -> float:
+    """A finite number with ``low <= value <= high``."""
+    v = finite(key, value)
+    if not low <= v <= high:
+        raise ConfigError(key, value, f"a number in [{low}, {high}]")
+    return v

@@ -1,0 +1,62 @@
+"""Discrete low-pass filters shared by the filtered estimators."""
+
+from __future__ import annotations
+
+import math
+
+from estimation import checks
+from estimation.errors import ConfigError
+
+__all__ = ["LowPass"]
+
+
+class LowPass:
+    """First- or second-order discrete low-pass filter with unit DC gain.
+
+    * order 1: the exact (matched-pole) discretisation of ``tau y' + y = x``,
+      ``y[k] = y[k-1] + a (x[k] - y[k-1])`` with ``a = 1 - exp(-2 pi fc dt)``.
+    * order 2: a Butterworth biquad from the bilinear transform with the cut-off pre-warped,
+      ``Kw = tan(pi fc dt)``. This is the kind of filter LabVIEW applies by default.
+
+    Parameters
+    ----------
+    cutoff_Hz:
+        -3 dB frequency, strictly below the Nyquist frequency ``0.5 / dt_s``.
+    dt_s:
+        Sample period in seconds.
+    order:
+        1 or 2.
+    """
+
+    def __init__(self, cutoff_Hz: float, dt_s: float, order: int = 1) -> None:
+        checks.positive("cutoff_Hz", cutoff_Hz)
+        if cutoff_Hz >= 0.5 / dt_s:
+            raise ConfigError("cutoff_Hz", cutoff_Hz, f"a frequency below Nyquist, {0.5 / dt_s} Hz")
+        if order not in (1, 2):
+            raise ConfigError("order", order, "1 or 2")
+        self.order = order
+        if order == 1:
+            self._a = 1.0 - math.exp(-2.0 * math.pi * cutoff_Hz * dt_s)
+        else:
+            kw = math.tan(math.pi * cutoff_Hz * dt_s)
+            norm = 1.0 / (1.0 + math.sqrt(2.0) * kw + kw * kw)
+            self._b0 = kw * kw * norm
+            self._a1 = 2.0 * (kw * kw - 1.0) * norm
+            self._a2 = (1.0 - math.sqrt(2.0) * kw + kw * kw) * norm
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the filter's memory."""
+        self._x1 = self._x2 = self._y1 = self._y2 = 0.0
+
+    def step(self, x: float) -> float:
+        """Filter one input sample and return the output."""
+        if self.order == 1:
+            # y[k] = y[k-1] + a (x[k] - y[k-1])
+            self._y1 += self._a * (x - self._y1)
+            return self._y1
+        # y[k] = b0 (x[k] + 2 x[k-1] + x[k-2]) - a1 y[k-1] - a2 y[k-2]
+        y = self._b0 * (x + 2.0 * self._x1 + self._x2) - self._a1 * self._y1 - self._a2 * self._y2
+        self._x2, self._x1 = self._x1, x
+        self._y2, self._y1 = self._y1, y
+        return y

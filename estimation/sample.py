@@ -1,0 +1,74 @@
+"""What the device gives the estimators each tick, one joint at a time."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Sample", "SampleBlock"]
+
+
+@dataclass(slots=True)
+class Sample:
+    """One tick of one joint's sensors, in host units.
+
+    The device owns one instance per joint and overwrites it in place every tick, so the loop
+    allocates nothing; an estimator must copy the floats it keeps, never the object.
+
+    Attributes
+    ----------
+    t_s:
+        Sample time in seconds (``tick * dt``).
+    counts:
+        Encoder position in counts (unbounded integer, motor shaft).
+    current_A:
+        Measured armature current in amperes.
+    voltage_V:
+        Measured motor terminal voltage in volts.
+    """
+
+    t_s: float = 0.0
+    counts: int = 0
+    current_A: float = 0.0
+    voltage_V: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class SampleBlock:
+    """A run of samples of one joint as columns, for offline estimation.
+
+    All arrays have shape ``(n,)``: ``t_s`` and ``current_A`` and ``voltage_V`` float64,
+    ``counts`` int64.
+    """
+
+    t_s: NDArray[np.float64]
+    counts: NDArray[np.int64]
+    current_A: NDArray[np.float64]
+    voltage_V: NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return int(self.t_s.shape[0])
+
+    @classmethod
+    def empty(cls, n: int) -> SampleBlock:
+        """Preallocated zero columns for ``n`` samples."""
+        return cls(
+            t_s=np.zeros(n),
+            counts=np.zeros(n, dtype=np.int64),
+            current_A=np.zeros(n),
+            voltage_V=np.zeros(n),
+        )
+
+    def store(self, k: int, sample: Sample) -> None:
+        """Write ``sample`` into row ``k``."""
+        self.t_s[k] = sample.t_s
+        self.counts[k] = sample.counts
+        self.current_A[k] = sample.current_A
+        self.voltage_V[k] = sample.voltage_V
+
+    def rows(self) -> tuple[list[float], list[int], list[float], list[float]]:
+        """The columns as Python lists, for fast scalar iteration."""
+        return (self.t_s.tolist(), self.counts.tolist(), self.current_A.tolist(),
+                self.voltage_V.tolist())

@@ -1,0 +1,134 @@
+"""The operator's hand: an impedance on the handle, driven by a scripted intent.
+
+The hand grips the handle rigidly (its inertia adds to the handle's) and pulls it through a
+spring and damper towards where the operator means it to be, plus any push torque:
+
+    tau_hand = k (theta_i - theta) + b (w_i - w) + tau_i
+
+``(theta_i, w_i, tau_i)`` is the intent at time t. Intents are small frozen objects; add
+them (``SpeedHold(2.0) + Push(...)``) to combine.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from estimation import checks
+
+__all__ = ["HandParams", "Intent", "Push", "SpeedHold", "SpeedRamp", "Sinusoid", "Still"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class HandParams:
+    """Impedance of the hand at the handle's axis, SI units.
+
+    Attributes
+    ----------
+    inertia_kgm2:
+        Inertia the gripping hand adds to the handle (>= 0).
+    stiffness_Nm_rad:
+        Grip stiffness k (>= 0).
+    damping_Nms_rad:
+        Grip damping b (>= 0).
+    """
+
+    inertia_kgm2: float = 2.0e-5
+    stiffness_Nm_rad: float = 0.5
+    damping_Nms_rad: float = 2.0e-3
+
+    def __post_init__(self) -> None:
+        checks.non_negative("inertia_kgm2", self.inertia_kgm2)
+        checks.non_negative("stiffness_Nm_rad", self.stiffness_Nm_rad)
+        checks.non_negative("damping_Nms_rad", self.damping_Nms_rad)
+
+
+class Intent:
+    """What the operator means to do: ``intent(t) -> (angle_rad, speed_rad_s, torque_Nm)``."""
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        raise NotImplementedError
+
+    def __add__(self, other: Intent) -> Intent:
+        return _Sum(self, other)
+
+
+@dataclass(frozen=True)
+class _Sum(Intent):
+    first: Intent
+    second: Intent
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        a1, w1, f1 = self.first(t)
+        a2, w2, f2 = self.second(t)
+        return a1 + a2, w1 + w2, f1 + f2
+
+
+@dataclass(frozen=True)
+class Still(Intent):
+    """Hold the handle at ``angle_rad``."""
+
+    angle_rad: float = 0.0
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        return self.angle_rad, 0.0, 0.0
+
+
+@dataclass(frozen=True)
+class SpeedHold(Intent):
+    """Turn at a constant ``speed_rad_s`` from angle 0 at t = 0."""
+
+    speed_rad_s: float
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        return self.speed_rad_s * t, self.speed_rad_s, 0.0
+
+
+@dataclass(frozen=True)
+class SpeedRamp(Intent):
+    """Speed going linearly from ``start_rad_s`` to ``end_rad_s`` over ``duration_s``, then held."""
+
+    start_rad_s: float
+    end_rad_s: float
+    duration_s: float
+
+    def __post_init__(self) -> None:
+        checks.positive("duration_s", self.duration_s)
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        slope = (self.end_rad_s - self.start_rad_s) / self.duration_s
+        if t <= self.duration_s:
+            return self.start_rad_s * t + 0.5 * slope * t * t, self.start_rad_s + slope * t, 0.0
+        ramp_angle = 0.5 * (self.start_rad_s + self.end_rad_s) * self.duration_s
+        return ramp_angle + self.end_rad_s * (t - self.duration_s), self.end_rad_s, 0.0
+
+
+@dataclass(frozen=True)
+class Sinusoid(Intent):
+    """``angle = amplitude sin(2 pi f t)``."""
+
+    amplitude_rad: float
+    frequency_Hz: float
+
+    def __post_init__(self) -> None:
+        checks.positive("frequency_Hz", self.frequency_Hz)
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        w = 2.0 * math.pi * self.frequency_Hz
+        return self.amplitude_rad * math.sin(w * t), self.amplitude_rad * w * math.cos(w * t), 0.0
+
+
+@dataclass(frozen=True)
+class Push(Intent):
+    """A torque ``torque_Nm`` pressed from ``start_s`` for ``duration_s``."""
+
+    torque_Nm: float
+    start_s: float
+    duration_s: float
+
+    def __post_init__(self) -> None:
+        checks.positive("duration_s", self.duration_s)
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        on = self.start_s <= t < self.start_s + self.duration_s
+        return 0.0, 0.0, self.torque_Nm if on else 0.0

@@ -1,0 +1,74 @@
+"""Brushed DC motor parameters.
+
+The armature obeys ``L di/dt + R i = V - K w`` and the rotor ``J w' = K i - b w - tau_c sgn w
+- tau_load``; K is both the torque constant (N m/A) and the back-EMF constant (V s/rad).
+
+Default: maxon RE 25, 25 mm, graphite brushes, 10 W, order number 118752 (24 V winding),
+with the values the maxon catalogue lists for that order number: terminal resistance
+2.32 ohm, terminal inductance 0.24 mH, torque constant 23.4 mN m/A, rotor inertia
+10.3 g cm^2. They are consistent with each other: the speed constant of that winding,
+408 rpm/V, is the same K (60 / (2 pi 408) = 23.4 mN m/A), and the mechanical time constant
+R J / K^2 = 4.4 ms. Check them against the data sheet of your own motor. The catalogue gives
+no friction split: the defaults put 0.5 mN m of brush (Coulomb) friction and 2e-7 N m s/rad
+of viscous friction at the shaft, a no-load torque of about 0.7 mN m at 1000 rad/s, that is a
+no-load current of about 30 mA, the order of small graphite-brushed motors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from estimation import checks
+
+__all__ = ["DCMotorParams"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class DCMotorParams:
+    """A brushed DC motor, SI units.
+
+    Attributes
+    ----------
+    resistance_ohm:
+        Terminal resistance R (> 0).
+    inductance_H:
+        Terminal inductance L (>= 0; 0 removes the electrical dynamics).
+    torque_constant_NmA:
+        Torque constant K, equal to the back-EMF constant in V s/rad (!= 0).
+    rotor_inertia_kgm2:
+        Rotor inertia J (> 0).
+    viscous_friction_Nms:
+        Viscous friction b at the motor shaft, N m s/rad (>= 0).
+    coulomb_friction_Nm:
+        Coulomb (brush and bearing) friction at the motor shaft, N m (>= 0).
+    """
+
+    resistance_ohm: float = 2.32
+    inductance_H: float = 0.24e-3
+    torque_constant_NmA: float = 23.4e-3
+    rotor_inertia_kgm2: float = 10.3e-7
+    viscous_friction_Nms: float = 2.0e-7
+    coulomb_friction_Nm: float = 0.5e-3
+
+    def __post_init__(self) -> None:
+        checks.positive("resistance_ohm", self.resistance_ohm)
+        checks.non_negative("inductance_H", self.inductance_H)
+        checks.nonzero("torque_constant_NmA", self.torque_constant_NmA)
+        checks.positive("rotor_inertia_kgm2", self.rotor_inertia_kgm2)
+        checks.non_negative("viscous_friction_Nms", self.viscous_friction_Nms)
+        checks.non_negative("coulomb_friction_Nm", self.coulomb_friction_Nm)
+
+    @property
+    def electrical_time_constant_s(self) -> float:
+        """L / R, 0.103 ms for the default."""
+        return self.inductance_H / self.resistance_ohm
+
+    def steady_voltage(self, speed_rad_s: float) -> float:
+        """Terminal voltage that holds ``speed_rad_s`` against the motor's own friction.
+
+        ``V = K w + R (b w + tau_c sgn w) / K``.
+        """
+        k = self.torque_constant_NmA
+        sign = (speed_rad_s > 0) - (speed_rad_s < 0)
+        friction = self.viscous_friction_Nms * speed_rad_s + self.coulomb_friction_Nm * sign
+        return k * speed_rad_s + self.resistance_ohm * friction / k

@@ -1,0 +1,221 @@
+"""Sensor models: an incremental encoder and an analog channel (Hall current sensor or
+voltage divider) read by an ADC.
+
+Encoder. ``counts = floor(theta_motor / delta)`` with ``delta = 2 pi / counts_per_rev``: the
+count changes on each edge, as a quadrature decoder's does. Default 4096 counts/rev, as in the
+paper (0.2 rev/s = 0.82 counts/ms).
+
+Analog channel. The true quantity ``x`` (A or V) passes, in this order, through
+1. the sensor's bandwidth: a first-order low-pass, integrated exactly for an input that is
+   linear within the tick (a step at the tick's start, then a ramp), ``bandwidth_Hz = inf``
+   for none;
+2. the transducer: ``v = zero_V + sensitivity_V_per_unit * (x + offset)`` plus white noise
+   of ``noise_rms`` (in the measured unit) per ADC conversion;
+3. the ADC: ``adc_bits`` over [``adc_low_V``, ``adc_high_V``], clipped at the rails
+   (``adc_bits = 0``: an ideal converter);
+4. oversampling: ``oversampling`` conversions spread evenly over the tick, ending at the
+   sample instant, averaged. Averaging n conversions divides the noise by sqrt(n) (the
+   conversions are further apart than the noise's correlation time) and delays the reading
+   by ``(n - 1) T / (2 n)``.
+The host converts back with the nominal sensitivity and zero.
+
+Default current sensor: Allegro ACS712ELCTR-05B (data sheet, "x05B performance
+characteristics"): 185 mV/A, output 2.5 V at zero current on a 5 V supply, noise 21 mV
+peak-to-peak with C_F = 47 nF, i.e. a 2 kHz bandwidth; 21/6 = 3.5 mV rms, i.e. 19 mA rms.
+Its offset is taken as calibrated out at power-up (set ``offset`` to study one: the data
+sheet's zero-current output error is tens of mV). Read by a 12-bit ADC over 0-5 V: one LSB is
+1.22 mV, 6.6 mA.
+
+Default voltage sensor: a differential divider of 0.1 V/V around 2.5 V into the same ADC
+(one LSB is 12.2 mV of motor voltage), filtered at 2 kHz, 5 mV rms of noise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from estimation import checks
+from estimation.errors import ConfigError
+
+__all__ = ["AnalogChannel", "AnalogSensorParams", "Encoder", "EncoderParams"]
+
+_NOISE_BLOCK = 4096
+
+
+@dataclass(frozen=True, kw_only=True)
+class EncoderParams:
+    """Incremental encoder on the motor shaft.
+
+    Attributes
+    ----------
+    counts_per_rev:
+        Counts per motor revolution after quadrature decoding (integer >= 1).
+    """
+
+    counts_per_rev: int = 4096
+
+    def __post_init__(self) -> None:
+        checks.integer_at_least("counts_per_rev", self.counts_per_rev, 1)
+
+
+class Encoder:
+    """Turns the motor angle into counts (see the module docstring)."""
+
+    def __init__(self, params: EncoderParams) -> None:
+        self._per_rad = params.counts_per_rev / (2.0 * math.pi)
+
+    def counts(self, motor_angle_rad: float) -> int:
+        """``floor(theta / delta)``."""
+        return math.floor(motor_angle_rad * self._per_rad)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AnalogSensorParams:
+    """An analog sensor and its ADC. Units of the measured quantity: A or V.
+
+    Attributes
+    ----------
+    sensitivity_V_per_unit:
+        Transducer output per unit of the measured quantity (V/A or V/V, != 0).
+    zero_V:
+        Transducer output at zero input, V.
+    noise_rms:
+        White noise per conversion, rms, in the measured unit (>= 0).
+    offset:
+        Input-referred offset in the measured unit.
+    bandwidth_Hz:
+        First-order bandwidth (> 0; ``inf`` for an ideal sensor).
+    adc_bits:
+        ADC resolution (integer >= 0; 0 for an ideal converter).
+    adc_low_V, adc_high_V:
+        ADC input range, V (low < high).
+    oversampling:
+        Conversions averaged per tick (integer >= 1).
+    """
+
+    sensitivity_V_per_unit: float = 0.185
+    zero_V: float = 2.5
+    noise_rms: float = 0.0035 / 0.185
+    offset: float = 0.0
+    bandwidth_Hz: float = 2000.0
+    adc_bits: int = 12
+    adc_low_V: float = 0.0
+    adc_high_V: float = 5.0
+    oversampling: int = 1
+
+    def __post_init__(self) -> None:
+        checks.nonzero("sensitivity_V_per_unit", self.sensitivity_V_per_unit)
+        checks.finite("zero_V", self.zero_V)
+        checks.non_negative("noise_rms", self.noise_rms)
+        checks.finite("offset", self.offset)
+        if isinstance(self.bandwidth_Hz, bool) or not isinstance(self.bandwidth_Hz, int | float) \
+                or not self.bandwidth_Hz > 0:
+            raise ConfigError("bandwidth_Hz", self.bandwidth_Hz, "a number > 0 (inf for an ideal sensor)")
+        checks.integer_at_least("adc_bits", self.adc_bits, 0)
+        checks.finite("adc_low_V", self.adc_low_V)
+        checks.finite("adc_high_V", self.adc_high_V)
+        if not self.adc_high_V > self.adc_low_V:
+            raise ConfigError("adc_high_V", self.adc_high_V, f"a voltage above adc_low_V ({self.adc_low_V})")
+        checks.integer_at_least("oversampling", self.oversampling, 1)
+
+    @classmethod
+    def ideal(cls) -> AnalogSensorParams:
+        """No bandwidth limit, noise, offset or quantisation."""
+        return cls(noise_rms=0.0, bandwidth_Hz=math.inf, adc_bits=0)
+
+    @classmethod
+    def voltage_divider(cls) -> AnalogSensorParams:
+        """The default motor-voltage sensor (see the module docstring)."""
+        return cls(sensitivity_V_per_unit=0.1, noise_rms=0.005)
+
+    @property
+    def lsb(self) -> float:
+        """One ADC step in the measured unit (0 for an ideal converter)."""
+        if self.adc_bits == 0:
+            return 0.0
+        return (self.adc_high_V - self.adc_low_V) / 2**self.adc_bits / abs(self.sensitivity_V_per_unit)
+
+
+class AnalogChannel:
+    """One analog sensor and its ADC (see the module docstring).
+
+    Parameters
+    ----------
+    params:
+        The sensor.
+    dt_s:
+        Tick period.
+    rng:
+        Source of the noise; draws are made in blocks of 4096, never per tick.
+    """
+
+    def __init__(self, params: AnalogSensorParams, dt_s: float, rng: np.random.Generator) -> None:
+        self._p = params
+        self._rng = rng
+        self._n = params.oversampling
+        tau = 0.0 if math.isinf(params.bandwidth_Hz) else 1.0 / (2.0 * math.pi * params.bandwidth_Hz)
+        self._tau = tau
+        self._dt = dt_s
+        # conversion j of n happens at t_k + (j + 1) T / n: its elapsed time and filter decay
+        self._elapsed = [(j + 1) * dt_s / self._n for j in range(self._n)]
+        self._decay = [math.exp(-e / tau) if tau > 0.0 else 0.0 for e in self._elapsed]
+        self._gain = params.sensitivity_V_per_unit
+        self._zero = params.zero_V
+        self._offset = params.offset
+        self._sigma_V = params.noise_rms * abs(params.sensitivity_V_per_unit)
+        self._bits = params.adc_bits
+        self._codes_max = 2**params.adc_bits - 1
+        self._lsb_V = (params.adc_high_V - params.adc_low_V) / 2**params.adc_bits if params.adc_bits else 0.0
+        self._low = params.adc_low_V
+        self._high = params.adc_high_V
+        self._noise: list[float] = []
+        self._noise_at = 0
+        self.reset(0.0)
+
+    def reset(self, x: float) -> None:
+        """Settle the sensor on the input ``x``."""
+        self._y = x
+        self.saturated = False
+
+    def _next_noise(self) -> float:
+        if self._noise_at == len(self._noise):
+            self._noise = self._rng.standard_normal(_NOISE_BLOCK).tolist()
+            self._noise_at = 0
+        z = self._noise[self._noise_at]
+        self._noise_at += 1
+        return z
+
+    def measure(self, x_start: float, x_end: float) -> float:
+        """Read the channel at the end of a tick over which the input went linearly from
+        ``x_start`` (just after the tick began) to ``x_end``.
+
+        Returns the host's value in the measured unit; :attr:`saturated` tells whether a
+        conversion hit an ADC rail.
+        """
+        y0 = self._y
+        slope = (x_end - x_start) / self._dt
+        s_tau = slope * self._tau
+        total = 0.0
+        saturated = False
+        y = y0
+        for elapsed, decay in zip(self._elapsed, self._decay, strict=True):
+            # y' = (x - y)/tau with x = x_start + slope t:
+            # y(t) = x(t) - slope tau + (y(0) - x_start + slope tau) exp(-t/tau)
+            y = x_start + slope * elapsed - s_tau + (y0 - x_start + s_tau) * decay
+            v = self._zero + self._gain * (y + self._offset)
+            if self._sigma_V > 0.0:
+                v += self._sigma_V * self._next_noise()
+            if self._bits:
+                # nearest code, clipped at the rails
+                code = math.floor((v - self._low) / self._lsb_V + 0.5)
+                if code <= 0 or code >= self._codes_max:
+                    saturated = True
+                    code = 0 if code < 0 else min(code, self._codes_max)
+                v = self._low + code * self._lsb_V
+            total += v
+        self._y = y
+        self.saturated = saturated
+        return (total / self._n - self._zero) / self._gain
