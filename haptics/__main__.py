@@ -1,0 +1,5 @@
+import sys
+
+from haptics.cli import main
+
+sys.exit(main())

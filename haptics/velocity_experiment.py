@@ -1,0 +1,306 @@
+"""The paper's experiment: each estimator against the true speed of the simulated motor.
+
+Set-up, as on the paper's bench: the motor driven in voltage mode through the PWM bridge,
+read by the encoder and the Hall sensor at 1 kHz.
+
+* Held speeds. A dynamometer holds the shaft at each speed: a strong viscous coupling to a
+  speed source (the hand impedance of :data:`DYNAMOMETER`, 0.01 N m s/rad, 40 times the
+  motor's own back-EMF damping K^2/R, and no spring, so nothing is held per tick). The bridge is commanded
+  the voltage that would hold that speed alone (against the motor's friction, plus the
+  dead-time error), so the current is what the free motor would draw there, and the
+  dynamometer only takes up the bridge's duty quantisation (12 bits: 11.7 mV, 0.5 rad/s of
+  back-EMF, which open-loop voltage holds could not resolve). After ``settle_s`` the next
+  ``hold_s`` are scored. Per estimator and speed: the bias (mean error, % of the speed), its
+  standard error (from the means of 10 consecutive batches, which holds for the filtered,
+  correlated errors too), and the noise (standard deviation of the error, rad/s).
+* Lowest resolved speed: the lowest held speed from which every faster one has
+  ``|bias| <= bias_limit_pct`` and ``noise <= noise_limit_pct`` of the speed (defaults 5 %,
+  the top of the paper's 2-5 % band, and 10 %, a signal-to-noise of 10). A bias whose
+  standard error is larger than the limit cannot be told from zero: hold longer.
+* Fast sinusoidal commands (the paper's Fig. 9), the motor free (no dynamometer):
+  ``V = A sin(2 pi f t)``; per estimator the
+  rms error and the delay (lag of the peak of the cross-correlation with the true speed,
+  refined by a parabola through the three best lags).
+
+Each estimator runs offline on the recorded samples (``Estimator.estimate``), which equals
+running it in the loop.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from estimation import REGISTRY, CurrentModelParams, Estimator, SampleBlock, checks, make_estimator
+from estimation.errors import ConfigError
+from haptics.config import DeviceConfig
+from haptics.device import SimulatedDevice
+from haptics.driver import DriverParams
+from haptics.hand import HandParams, SpeedHold
+
+#: The held-speed coupling (see the module docstring).
+DYNAMOMETER = HandParams(inertia_kgm2=0.0, stiffness_Nm_rad=0.0, damping_Nms_rad=0.01)
+
+__all__ = ["Variant", "VelocityExperiment", "VelocityResult", "default_variants", "run_velocity_experiment"]
+
+REV = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One estimator as the experiment runs it: a label, a registered name, its parameters."""
+
+    label: str
+    name: str
+    params: Any = None
+
+    def build(self, config: DeviceConfig) -> Estimator:
+        return make_estimator(self.name, config.estimator_setup(), self.params)
+
+
+def default_variants() -> tuple[Variant, ...]:
+    """Every registered estimator at its defaults, and method 1 without its low-pass."""
+    return (*(Variant(name, name) for name in REGISTRY),
+            Variant("current-raw", "current", CurrentModelParams(cutoff_Hz=None)))
+
+
+@dataclass(frozen=True, kw_only=True)
+class VelocityExperiment:
+    """What the experiment runs.
+
+    Attributes
+    ----------
+    speeds_rev_s:
+        Held motor speeds, rev/s (each > 0).
+    settle_s, hold_s:
+        Time to settle at each speed, then time scored.
+    sine_frequencies_Hz, sine_amplitude_V, sine_duration_s:
+        The sinusoidal voltage commands; the first 0.2 s of each are not scored.
+    bias_limit_pct, noise_limit_pct:
+        Criterion of a resolved speed.
+    seed:
+        Seed of the sensors' noise.
+    """
+
+    speeds_rev_s: tuple[float, ...] = (0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 5.0)
+    settle_s: float = 0.5
+    hold_s: float = 5.0
+    sine_frequencies_Hz: tuple[float, ...] = (5.0, 20.0)
+    sine_amplitude_V: float = 2.0
+    sine_duration_s: float = 1.2
+    bias_limit_pct: float = 5.0
+    noise_limit_pct: float = 10.0
+    seed: int = 0
+    variants: tuple[Variant, ...] = field(default_factory=default_variants)
+
+    def __post_init__(self) -> None:
+        if not self.speeds_rev_s:
+            raise ConfigError("speeds_rev_s", self.speeds_rev_s, "at least one speed")
+        for s in self.speeds_rev_s:
+            checks.positive("speeds_rev_s", s)
+        checks.non_negative("settle_s", self.settle_s)
+        checks.positive("hold_s", self.hold_s)
+        for f in self.sine_frequencies_Hz:
+            checks.positive("sine_frequencies_Hz", f)
+        checks.positive("sine_amplitude_V", self.sine_amplitude_V)
+        if self.sine_duration_s <= 0.2:
+            raise ConfigError("sine_duration_s", self.sine_duration_s, "more than the 0.2 s not scored")
+        checks.positive("bias_limit_pct", self.bias_limit_pct)
+        checks.positive("noise_limit_pct", self.noise_limit_pct)
+
+
+@dataclass(frozen=True)
+class Run:
+    """One recorded run: the samples, the true motor speed, and the estimates by label."""
+
+    samples: SampleBlock
+    true_speed: NDArray[np.float64]
+    estimates: dict[str, NDArray[np.float64]]
+    scored: slice
+
+
+@dataclass
+class VelocityResult:
+    """Everything the experiment measured; :meth:`to_json` is the ``--json`` object."""
+
+    experiment: VelocityExperiment
+    config: DeviceConfig
+    held: list[dict[str, Any]]
+    lowest_resolved_rev_s: dict[str, float | None]
+    sine: list[dict[str, Any]]
+    runs: dict[str, Run]
+    elapsed_s: float = 0.0
+    figures: list[str] = field(default_factory=list)
+
+    def labels(self) -> list[str]:
+        return [v.label for v in self.experiment.variants]
+
+    def to_json(self) -> dict[str, Any]:
+        e = self.experiment
+        return {
+            "setup": {
+                "tick_s": self.config.simulation.tick_s,
+                "counts_per_rev": self.config.encoder.counts_per_rev,
+                "current_noise_rms_A": self.config.current_sensor.noise_rms,
+                "current_lsb_A": self.config.current_sensor.lsb,
+                "voltage_lsb_V": self.config.voltage_sensor.lsb,
+                "seed": e.seed,
+            },
+            "estimators": {v.label: {"name": v.name, "params": _params_json(v.params)} for v in e.variants},
+            "criterion": {"bias_limit_pct": e.bias_limit_pct, "noise_limit_pct": e.noise_limit_pct},
+            "held": self.held,
+            "lowest_resolved_rev_s": self.lowest_resolved_rev_s,
+            "sine": self.sine,
+            "figures": self.figures,
+            "elapsed_s": round(self.elapsed_s, 3),
+        }
+
+    def table(self) -> str:
+        """The results as a text table: bias % (standard error) / noise rad/s per estimator."""
+        labels = self.labels()
+        width = max(24, *(len(x) + 2 for x in labels))
+        head = f"{'speed rev/s':>11} {'true rad/s':>10} " + "".join(f"{x:>{width}}" for x in labels)
+        lines = ["bias % (its standard error) / noise rms rad/s, per estimator and held speed", head]
+        for row in self.held:
+            cells = "".join(
+                f"{_bias_cell(row['estimators'][x]):>{width - 9}} /{row['estimators'][x]['noise_rad_s']:>7.3f}"
+                for x in labels)
+            lines.append(f"{row['target_rev_s']:>11.3g} {row['mean_rad_s']:>10.3f} {cells}")
+        lowest = "".join(f"{_fmt_speed(self.lowest_resolved_rev_s[x]):>{width}}" for x in labels)
+        lines.append(f"{'lowest resolved':>22} {lowest}")
+        e = self.experiment
+        lines.append(f"(resolved: |bias| <= {e.bias_limit_pct:g} % and noise <= {e.noise_limit_pct:g} % "
+                     "of the speed at that and every faster held speed)")
+        for row in self.sine:
+            cells = "".join(
+                f"{row['estimators'][x]['rms_error_rad_s']:>{width - 9}.2f} /{row['estimators'][x]['delay_ms']:>5.2f}ms"
+                for x in labels)
+            lines.append(f"{'sine ' + format(row['frequency_Hz'], 'g') + ' Hz':>22} {cells}")
+        lines.append("(sine: rms error rad/s / delay)")
+        return "\n".join(lines)
+
+
+def _bias_cell(stats: dict[str, float]) -> str:
+    return f"{stats['bias_pct']:+.2f} ({stats['bias_se_pct']:.2f})"
+
+
+def _fmt_speed(value: float | None) -> str:
+    return "none" if value is None else f"{value:g} rev/s"
+
+
+def _params_json(params: Any) -> dict[str, Any] | None:
+    return None if params is None else dataclasses.asdict(params)
+
+
+def _record(device: SimulatedDevice, commands: NDArray[np.float64]) -> tuple[SampleBlock, NDArray[np.float64]]:
+    n = commands.shape[0]
+    block = SampleBlock.empty(n)
+    truth = np.empty(n)
+    sample = device.samples[0]
+    command = [0.0]
+    for k, u in enumerate(commands.tolist()):
+        block.store(k, sample)
+        truth[k] = device.true_motor_speed[0]
+        command[0] = u
+        device.write(command)
+    return block, truth
+
+
+def _estimate(variants: tuple[Variant, ...], config: DeviceConfig, block: SampleBlock) -> dict[str, NDArray]:
+    return {v.label: v.build(config).estimate(block) for v in variants}
+
+
+def delay_s(estimate: NDArray[np.float64], truth: NDArray[np.float64], dt_s: float, max_lag: int = 40) -> float:
+    """Lag of ``estimate`` behind ``truth`` from the peak of their cross-correlation, seconds."""
+    e = estimate - estimate.mean()
+    t = truth - truth.mean()
+    n = e.shape[0]
+    lags = np.arange(-max_lag, max_lag + 1)
+    # corr[lag] = sum_k e[k] t[k - lag]
+    corr = np.array([np.dot(e[lag:], t[: n - lag]) if lag >= 0 else np.dot(e[:lag], t[-lag:])
+                     for lag in lags])
+    k = int(np.argmax(corr))
+    frac = 0.0
+    if 0 < k < corr.shape[0] - 1:
+        c0, c1, c2 = corr[k - 1], corr[k], corr[k + 1]
+        denominator = c0 - 2.0 * c1 + c2
+        frac = 0.5 * (c0 - c2) / denominator if denominator != 0.0 else 0.0
+    return float(lags[k] + frac) * dt_s
+
+
+def run_velocity_experiment(config: DeviceConfig, experiment: VelocityExperiment | None = None) -> VelocityResult:
+    """Run the experiment on a bench version of ``config``: its hand replaced by the
+    dynamometer (held speeds) or by nothing (sinusoids), its driver in voltage mode."""
+    experiment = experiment or VelocityExperiment()
+    started = time.perf_counter()
+    bench = dataclasses.replace(
+        config, hand=None,
+        driver=DriverParams(**{**dataclasses.asdict(config.driver), "mode": "voltage"}))
+    dyno = dataclasses.replace(bench, hand=DYNAMOMETER)
+    dt = bench.simulation.tick_s
+    rng = np.random.default_rng(experiment.seed)
+    settle = round(experiment.settle_s / dt)
+    hold = round(experiment.hold_s / dt)
+    labels = [v.label for v in experiment.variants]
+    held: list[dict[str, Any]] = []
+    runs: dict[str, Run] = {}
+    for target in experiment.speeds_rev_s:
+        w = target * REV
+        v = bench.motor.steady_voltage(w) + bench.driver.dead_time_error_V
+        device = SimulatedDevice(dyno, rng=rng, intent=SpeedHold(w / bench.mechanism.transmission_ratio))
+        block, truth = _record(device, np.full(settle + hold, v))
+        estimates = _estimate(experiment.variants, bench, block)
+        scored = slice(settle, settle + hold)
+        true_mean = float(truth[scored].mean())
+        row: dict[str, Any] = {"target_rev_s": target, "command_V": round(v, 6),
+                               "mean_rad_s": round(true_mean, 6), "estimators": {}}
+        for label in labels:
+            err = estimates[label][scored] - truth[scored]
+            batches = err[: err.shape[0] // 10 * 10].reshape(10, -1).mean(axis=1)
+            row["estimators"][label] = {
+                "bias_pct": round(100.0 * float(err.mean()) / true_mean, 4),
+                "bias_se_pct": round(100.0 * float(batches.std(ddof=1)) / math.sqrt(10) / true_mean, 4),
+                "noise_rad_s": round(float(err.std()), 5),
+            }
+        held.append(row)
+        runs[f"held {target:g} rev/s"] = Run(block, truth, estimates, scored)
+    lowest = {label: _lowest_resolved(held, label, experiment) for label in labels}
+    sine: list[dict[str, Any]] = []
+    device = SimulatedDevice(bench, rng=rng)
+    for f in experiment.sine_frequencies_Hz:
+        n = round(experiment.sine_duration_s / dt)
+        t = np.arange(n) * dt
+        device.reset()
+        block, truth = _record(device, experiment.sine_amplitude_V * np.sin(2.0 * math.pi * f * t))
+        estimates = _estimate(experiment.variants, bench, block)
+        scored = slice(round(0.2 / dt), n)
+        row = {"frequency_Hz": f, "amplitude_V": experiment.sine_amplitude_V,
+               "true_peak_rad_s": round(float(np.abs(truth[scored]).max()), 4), "estimators": {}}
+        for label in labels:
+            err = estimates[label][scored] - truth[scored]
+            row["estimators"][label] = {
+                "rms_error_rad_s": round(float(np.sqrt(np.mean(err * err))), 5),
+                "delay_ms": round(1e3 * delay_s(estimates[label][scored], truth[scored], dt), 3),
+            }
+        sine.append(row)
+        runs[f"sine {f:g} Hz"] = Run(block, truth, estimates, scored)
+    return VelocityResult(experiment, bench, held, lowest, sine, runs, time.perf_counter() - started)
+
+
+def _lowest_resolved(held: list[dict[str, Any]], label: str, experiment: VelocityExperiment) -> float | None:
+    lowest = None
+    for row in sorted(held, key=lambda r: -r["target_rev_s"]):
+        stats = row["estimators"][label]
+        speed = abs(row["mean_rad_s"])
+        ok = (abs(stats["bias_pct"]) <= experiment.bias_limit_pct
+              and stats["noise_rad_s"] <= experiment.noise_limit_pct / 100.0 * speed)
+        if not ok:
+            break
+        lowest = row["target_rev_s"]
+    return lowest
