@@ -10,7 +10,7 @@ import math
 
 from estimation.errors import ConfigError
 
-__all__ = ["finite", "positive", "non_negative", "nonzero", "integer_at_least", "in_range"]
+__all__ = ["finite", "in_range", "integer_at_least", "non_negative", "nonzero", "positive"]
 
 
 def finite(key: str, value: object) -> float:

@@ -23,7 +23,7 @@ from haptics.mechanism import MechanismParams
 from haptics.motor import DCMotorParams
 from haptics.sensors import AnalogSensorParams, EncoderParams
 
-__all__ = ["DeviceConfig", "SimulationParams", "dump_config", "load_config", "config_from_dict"]
+__all__ = ["DeviceConfig", "SimulationParams", "config_from_dict", "dump_config", "load_config"]
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -193,10 +193,8 @@ class SimulatedDevice:
         ratio = self._ratio
         angle = float(d.qpos[self._qadr[j]]) * ratio
         speed = float(d.qvel[self._dadr[j]]) * ratio
-        if self._mode is DriveMode.VOLTAGE:
-            v = v_start
-        else:
-            v = self._current_mode_voltage(self._i_cmd[j], speed)
+        voltage_mode = self._mode is DriveMode.VOLTAGE
+        v = v_start if voltage_mode else self._current_mode_voltage(self._i_cmd[j], speed)
         i_prev = self.true_current[j]
         i = float(d.act[self._actadr[j]]) if self._has_L else (v - self._K * speed) / self._R
         self.true_motor_angle[j] = angle

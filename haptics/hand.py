@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from estimation import checks
 
-__all__ = ["HandParams", "Intent", "Push", "SpeedHold", "SpeedRamp", "Sinusoid", "Still"]
+__all__ = ["HandParams", "Intent", "Push", "Sinusoid", "SpeedHold", "SpeedRamp", "Still"]
 
 
 @dataclass(frozen=True, kw_only=True)
