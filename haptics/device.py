@@ -18,6 +18,7 @@ time ``k * tick_s`` exactly.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import mujoco
@@ -172,7 +173,7 @@ class SimulatedDevice:
                 ctrl[self._motor_u[j]] = v
                 v_start[j] = v
             else:
-                i_cmd = min(self._i_limit, max(-self._i_limit, u)) if u == u else 0.0
+                i_cmd = min(self._i_limit, max(-self._i_limit, u)) if math.isfinite(u) else 0.0
                 self._i_cmd[j] = i_cmd
                 ctrl[self._motor_u[j]] = self._K * i_cmd
                 v_start[j] = self._current_mode_voltage(i_cmd, self.true_motor_speed[j])

@@ -1,0 +1,27 @@
+"""Shared fixtures: seeded sample runs for the estimator tests."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from estimation import EstimatorSetup, SampleBlock
+
+
+@pytest.fixture
+def setup() -> EstimatorSetup:
+    return EstimatorSetup()
+
+
+@pytest.fixture
+def noisy_block() -> SampleBlock:
+    """A seeded run of 3000 ticks: a speed sweep with quantised encoder and noisy current/voltage."""
+    rng = np.random.default_rng(1234)
+    n = 3000
+    t = np.arange(n) * 1e-3
+    speed = 20.0 * np.sin(2 * np.pi * 1.5 * t) + 5.0
+    angle = np.cumsum(speed) * 1e-3
+    counts = np.floor(angle * 4096 / (2 * np.pi)).astype(np.int64)
+    current = 0.02 + 0.02 * rng.standard_normal(n)
+    voltage = 0.0234 * speed + 2.32 * 0.02 + 0.005 * rng.standard_normal(n)
+    return SampleBlock(t_s=t, counts=counts, current_A=current, voltage_V=voltage)
