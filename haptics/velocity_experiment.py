@@ -54,20 +54,26 @@ REV = 2.0 * math.pi
 
 @dataclass(frozen=True)
 class Variant:
-    """One estimator as the experiment runs it: a label, a registered name, its parameters."""
+    """One estimator as the experiment runs it: a label, a registered name, its parameters, and
+    the factor by which its believed R differs from the motor's (1 for a perfect identification)."""
 
     label: str
     name: str
     params: Any = None
+    resistance_factor: float = 1.0
 
     def build(self, config: DeviceConfig) -> Estimator:
-        return make_estimator(self.name, config.estimator_setup(), self.params)
+        setup = config.estimator_setup()
+        setup = dataclasses.replace(setup, resistance_ohm=setup.resistance_ohm * self.resistance_factor)
+        return make_estimator(self.name, setup, self.params)
 
 
 def default_variants() -> tuple[Variant, ...]:
-    """Every registered estimator at its defaults, and method 1 without its low-pass."""
+    """Every registered estimator at its defaults; method 1 without its low-pass; and method 1
+    believing R 10 % high (copper 25 K warmer than when it was measured)."""
     return (*(Variant(name, name) for name in REGISTRY),
-            Variant("current-raw", "current", CurrentModelParams(cutoff_Hz=None)))
+            Variant("current-raw", "current", CurrentModelParams(cutoff_Hz=None)),
+            Variant("current-R+10%", "current", resistance_factor=1.1))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -152,7 +158,8 @@ class VelocityResult:
                 "voltage_lsb_V": self.config.voltage_sensor.lsb,
                 "seed": e.seed,
             },
-            "estimators": {v.label: {"name": v.name, "params": _params_json(v.params)} for v in e.variants},
+            "estimators": {v.label: {"name": v.name, "params": _params_json(v.params),
+                                     "resistance_factor": v.resistance_factor} for v in e.variants},
             "criterion": {"bias_limit_pct": e.bias_limit_pct, "noise_limit_pct": e.noise_limit_pct},
             "held": self.held,
             "lowest_resolved_rev_s": self.lowest_resolved_rev_s,

@@ -20,22 +20,23 @@ _COLORS = {
     "encoder": "tab:red",
     "encoder-filtered": "tab:orange",
     "encoder-window": "tab:purple",
+    "current-R+10%": "tab:brown",
 }
 
 
-def _color(label: str) -> str | None:
-    return _COLORS.get(label)
+def _color(label: str) -> str:
+    return _COLORS.get(label, "tab:gray")
 
 
 def _traces(result: VelocityResult, run_name: str, labels: list[str], path: Path, title: str,
-            window_s: float = 0.3) -> None:
+            window_s: float = 0.3, sharey: bool = False) -> None:
     run = result.runs[run_name]
     dt = result.config.simulation.tick_s
     start = run.scored.start
     n = min(round(window_s / dt), run.true_speed.shape[0] - start)
     t = (np.arange(n) * dt) * 1e3
     fig = Figure(figsize=(9, 2.6 * len(labels)), layout="constrained")
-    axes = fig.subplots(len(labels), 1, sharex=True, squeeze=False)[:, 0]
+    axes = fig.subplots(len(labels), 1, sharex=True, sharey=sharey, squeeze=False)[:, 0]
     for ax, label in zip(axes, labels, strict=True):
         ax.plot(t, run.estimates[label][start:start + n], color=_color(label), lw=0.9, label=label)
         ax.plot(t, run.true_speed[start:start + n], color="black", lw=1.4, label="true speed")
@@ -69,7 +70,9 @@ def _noise_and_bias(result: VelocityResult, path: Path) -> None:
     ax_bias.set_xscale("log")
     ax_bias.axhspan(-5, 5, color="0.9", label="paper's 2-5 % band")
     ax_bias.axhspan(-2, 2, color="0.8")
-    ax_bias.set_ylim(-30, 30)
+    lowest = min(row["estimators"][x]["bias_pct"] for row in result.held for x in result.labels())
+    highest = max(row["estimators"][x]["bias_pct"] for row in result.held for x in result.labels())
+    ax_bias.set_ylim(min(-30.0, lowest - 5.0), max(30.0, highest + 5.0))
     ax_bias.set_xlabel("held speed (rev/s)")
     ax_bias.set_ylabel("bias (% of speed), bars: standard error")
     ax_bias.set_title("Bias of each estimator (cf. paper Figs. 3, 5)")
@@ -90,14 +93,14 @@ def write_figures(result: VelocityResult, out_dir: str | Path) -> list[str]:
     if methods:
         path = out / "fig3-6_current_methods.png"
         _traces(result, reference, methods, path,
-                f"Estimated against true speed, {reference} (cf. paper Figs. 3-6)")
+                f"Estimated against true speed, {reference} (cf. paper Figs. 3-6)", sharey=True)
         written.append(path)
     encoders = [x for x in ("encoder", "encoder-filtered") if x in labels]
     if encoders:
-        low = "held 0.5 rev/s" if "held 0.5 rev/s" in result.runs else held[0]
+        low = "held 0.2 rev/s" if "held 0.2 rev/s" in result.runs else held[0]
         path = out / "fig7-8_encoder_raw_vs_filtered.png"
         _traces(result, low, encoders, path,
-                f"Encoder derivative, raw and filtered, {low} (cf. paper Figs. 7-8)")
+                f"Encoder derivative, raw and filtered, {low} (cf. paper Figs. 7-8)", sharey=True)
         written.append(path)
     path = out / "noise_and_bias.png"
     _noise_and_bias(result, path)

@@ -109,7 +109,7 @@ def test_method2_differentiated_equals_method1_on_averaged_signals(setup, noisy_
 
 def test_method2_angle_tracks_the_motor_angle(setup):
     """With exact signals the method's angle is the motor's, up to the trapezoidal rule's error."""
-    R, L, K = setup.resistance_ohm, setup.inductance_H, setup.torque_constant_NmA
+    R, K = setup.resistance_ohm, setup.torque_constant_NmA
     t = np.arange(1000) * DT
     w = 10.0 + 0.0 * t
     i = np.full(1000, 0.05)
@@ -159,7 +159,7 @@ def test_lowpass_half_power_at_cutoff(order):
 
 
 def test_lowpass_refuses_cutoff_at_or_above_nyquist():
-    with pytest.raises(ConfigError, match="cutoff_Hz = 500.0: expected a frequency below Nyquist"):
+    with pytest.raises(ConfigError, match=r"cutoff_Hz = 500\.0: expected a frequency below Nyquist"):
         LowPass(500.0, DT)
     with pytest.raises(ConfigError, match="order"):
         LowPass(10.0, DT, order=3)
@@ -169,7 +169,8 @@ def test_filtered_difference_is_lowpass_of_difference(setup, noisy_block):
     fd = make_estimator("encoder", setup).estimate(noisy_block)
     lp = LowPass(30.0, DT, 2)
     expected = np.array([lp.step(float(x)) for x in fd])
-    got = make_estimator("encoder-filtered", setup, EncoderFilteredParams(cutoff_Hz=30.0, order=2)).estimate(noisy_block)
+    params = EncoderFilteredParams(cutoff_Hz=30.0, order=2)
+    got = make_estimator("encoder-filtered", setup, params).estimate(noisy_block)
     np.testing.assert_array_equal(got, expected)
 
 
