@@ -27,7 +27,7 @@ import numpy as np
 from estimation import Sample
 from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
-from haptics.driver import DriveMode, PwmBridge
+from haptics.driver import DriveMode, PwmBridge, clip
 from haptics.hand import Intent, Still
 from haptics.sensors import AnalogChannel, Encoder
 
@@ -106,6 +106,8 @@ class SimulatedDevice:
         self.dt_s = config.simulation.tick_s
         self.model = mujoco.MjModel.from_xml_string(device_mjcf(config, joints))
         self.data = mujoco.MjData(self.model)
+        # views into MjData's memory, fetched once (each property access builds a new view)
+        self._qpos, self._qvel, self._act, self._ctrl = self.data.qpos, self.data.qvel, self.data.act, self.data.ctrl
         self._nstep = config.simulation.substeps
         intents = intent if isinstance(intent, Sequence) else [intent or Still()] * joints
         if len(intents) != joints:
@@ -161,8 +163,7 @@ class SimulatedDevice:
 
     def write(self, commands: Sequence[float]) -> None:
         """Apply ``commands`` over one tick (zero-order hold) and advance the plant to the next."""
-        d = self.data
-        ctrl = d.ctrl
+        ctrl = self._ctrl
         t_mid = (self.tick + 0.5) * self.dt_s
         voltage_mode = self._mode is DriveMode.VOLTAGE
         v_start = self.true_voltage
@@ -173,31 +174,30 @@ class SimulatedDevice:
                 ctrl[self._motor_u[j]] = v
                 v_start[j] = v
             else:
-                i_cmd = min(self._i_limit, max(-self._i_limit, u)) if math.isfinite(u) else 0.0
+                i_cmd = clip(u, self._i_limit) if math.isfinite(u) else 0.0
                 self._i_cmd[j] = i_cmd
                 ctrl[self._motor_u[j]] = self._K * i_cmd
                 v_start[j] = self._current_mode_voltage(i_cmd, self.true_motor_speed[j])
             if self._hand_u:
                 angle, speed, torque = self._intents[j](t_mid)
                 ctrl[self._hand_u[j]] = self._hand_k * angle + self._hand_b * speed + torque
-        mujoco.mj_step(self.model, d, nstep=self._nstep)
+        mujoco.mj_step(self.model, self.data, nstep=self._nstep)
         self.tick += 1
         for j in range(self.n_joints):
             self._sense(j, v_start[j])
 
     def _current_mode_voltage(self, i_cmd: float, motor_speed: float) -> float:
         # the drive applies V = R i_cmd + K w, within the supply
-        return min(self._vs, max(-self._vs, self._R * i_cmd + self._K * motor_speed))
+        return clip(self._R * i_cmd + self._K * motor_speed, self._vs)
 
     def _sense(self, j: int, v_start: float) -> None:
-        d = self.data
         ratio = self._ratio
-        angle = float(d.qpos[self._qadr[j]]) * ratio
-        speed = float(d.qvel[self._dadr[j]]) * ratio
+        angle = float(self._qpos[self._qadr[j]]) * ratio
+        speed = float(self._qvel[self._dadr[j]]) * ratio
         voltage_mode = self._mode is DriveMode.VOLTAGE
         v = v_start if voltage_mode else self._current_mode_voltage(self._i_cmd[j], speed)
         i_prev = self.true_current[j]
-        i = float(d.act[self._actadr[j]]) if self._has_L else (v - self._K * speed) / self._R
+        i = float(self._act[self._actadr[j]]) if self._has_L else (v - self._K * speed) / self._R
         self.true_motor_angle[j] = angle
         self.true_motor_speed[j] = speed
         self.true_current[j] = i

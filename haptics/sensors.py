@@ -201,7 +201,8 @@ class AnalogChannel:
         total = 0.0
         saturated = False
         y = y0
-        for elapsed, decay in zip(self._elapsed, self._decay, strict=True):
+        for j in range(self._n):
+            elapsed, decay = self._elapsed[j], self._decay[j]
             # y' = (x - y)/tau with x = x_start + slope t:
             # y(t) = x(t) - slope tau + (y(0) - x_start + slope tau) exp(-t/tau)
             y = x_start + slope * elapsed - s_tau + (y0 - x_start + s_tau) * decay
@@ -213,7 +214,7 @@ class AnalogChannel:
                 code = math.floor((v - self._low) / self._lsb_V + 0.5)
                 if code <= 0 or code >= self._codes_max:
                     saturated = True
-                    code = 0 if code < 0 else min(code, self._codes_max)
+                    code = 0 if code < 0 else (code if code < self._codes_max else self._codes_max)
                 v = self._low + code * self._lsb_V
             total += v
         self._y = y
