@@ -4,10 +4,11 @@ What it measures
 ----------------
 For three device configurations,
 
-* ``voltage``: the default ``DeviceConfig()`` (PWM bridge, voltage drive, no hand), command 1 V;
-* ``voltage+hand``: the default with ``hand=HandParams()`` and the intent ``SpeedHold(2.0)``
+* ``voltage``: ``DeviceConfig()`` with ``driver=DriverParams(mode="voltage")`` (PWM bridge, no hand),
+  command 1 V;
+* ``voltage+hand``: the same with ``hand=HandParams()`` and the intent ``SpeedHold(2.0)``
   (its model has one more actuator), command 1 V;
-* ``current``: the default with ``driver=DriverParams(mode="current")``, command 0.05 A;
+* ``current``: the default ``DeviceConfig()`` (current drive), command 0.05 A;
 
 the time per tick of ``dev.write(cmd)`` (driver model, hand intent, one ``mj_step`` call of
 ``cfg.simulation.substeps`` physics steps, sensor models), with ``cmd`` one list reused. The
@@ -101,12 +102,12 @@ def make_case(name: str, config: DeviceConfig, command: float, seed: int, intent
 
 def make_cases(seed: int = 0) -> list[Case]:
     """The three configurations of the module docstring."""
-    base = DeviceConfig()
+    base = DeviceConfig(driver=DriverParams(mode="voltage"))
     return [
         make_case("voltage", base, 1.0, seed),
         make_case("voltage+hand", dataclasses.replace(base, hand=HandParams()), 1.0, seed,
                   intent=SpeedHold(2.0)),
-        make_case("current", dataclasses.replace(base, driver=DriverParams(mode="current")), 0.05, seed),
+        make_case("current", DeviceConfig(driver=DriverParams(mode="current")), 0.05, seed),
     ]
 
 

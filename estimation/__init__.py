@@ -16,11 +16,13 @@ from estimation.filtered_difference import EncoderFiltered, EncoderFilteredParam
 from estimation.filters import LowPass
 from estimation.finite_difference import EncoderDifference
 from estimation.registry import REGISTRY, estimator_names, make_estimator
-from estimation.sample import Sample, SampleBlock
+from estimation.sample import STATUS_CURRENT_SATURATED, STATUS_VOLTAGE_SATURATED, Sample, SampleBlock
 from estimation.windowed_difference import EncoderWindow, EncoderWindowParams
 
 __all__ = [
     "REGISTRY",
+    "STATUS_CURRENT_SATURATED",
+    "STATUS_VOLTAGE_SATURATED",
     "ConfigError",
     "CurrentIntegral",
     "CurrentModel",

@@ -7,7 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Sample", "SampleBlock"]
+__all__ = ["STATUS_CURRENT_SATURATED", "STATUS_VOLTAGE_SATURATED", "Sample", "SampleBlock"]
+
+#: :attr:`Sample.status` bit: a current conversion hit an ADC rail this tick.
+STATUS_CURRENT_SATURATED = 1
+#: :attr:`Sample.status` bit: a voltage conversion hit an ADC rail this tick.
+STATUS_VOLTAGE_SATURATED = 2
 
 
 @dataclass(slots=True)
@@ -27,12 +32,15 @@ class Sample:
         Measured armature current in amperes.
     voltage_V:
         Measured motor terminal voltage in volts.
+    status:
+        Bit flags of the sensors (``STATUS_*``), 0 when all is well.
     """
 
     t_s: float = 0.0
     counts: int = 0
     current_A: float = 0.0
     voltage_V: float = 0.0
+    status: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -40,13 +48,14 @@ class SampleBlock:
     """A run of samples of one joint as columns, for offline estimation.
 
     All arrays have shape ``(n,)``: ``t_s`` and ``current_A`` and ``voltage_V`` float64,
-    ``counts`` int64.
+    ``counts`` int64, ``status`` int64 (zeros when not given).
     """
 
     t_s: NDArray[np.float64]
     counts: NDArray[np.int64]
     current_A: NDArray[np.float64]
     voltage_V: NDArray[np.float64]
+    status: NDArray[np.int64] | None = None
 
     def __len__(self) -> int:
         return int(self.t_s.shape[0])
@@ -59,6 +68,7 @@ class SampleBlock:
             counts=np.zeros(n, dtype=np.int64),
             current_A=np.zeros(n),
             voltage_V=np.zeros(n),
+            status=np.zeros(n, dtype=np.int64),
         )
 
     def store(self, k: int, sample: Sample) -> None:
@@ -67,6 +77,8 @@ class SampleBlock:
         self.counts[k] = sample.counts
         self.current_A[k] = sample.current_A
         self.voltage_V[k] = sample.voltage_V
+        if self.status is not None:
+            self.status[k] = sample.status
 
     def rows(self) -> tuple[list[float], list[int], list[float], list[float]]:
         """The columns as Python lists, for fast scalar iteration."""

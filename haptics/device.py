@@ -24,7 +24,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from estimation import Sample
+from estimation import STATUS_CURRENT_SATURATED, STATUS_VOLTAGE_SATURATED, Sample
 from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.driver import DriveMode, PwmBridge, clip
@@ -205,5 +205,8 @@ class SimulatedDevice:
         sample = self.samples[j]
         sample.t_s = self.tick * self.dt_s
         sample.counts = self._encoder.counts(angle)
-        sample.current_A = self._current[j].measure(i_prev, i)
-        sample.voltage_V = self._voltage[j].measure(v_start, v)
+        current, voltage = self._current[j], self._voltage[j]
+        sample.current_A = current.measure(i_prev, i)
+        sample.voltage_V = voltage.measure(v_start, v)
+        sample.status = (STATUS_CURRENT_SATURATED if current.saturated else 0) | (
+            STATUS_VOLTAGE_SATURATED if voltage.saturated else 0)

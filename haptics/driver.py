@@ -47,7 +47,8 @@ class DriverParams:
     Attributes
     ----------
     mode:
-        ``"voltage"`` (PWM H-bridge, command in V) or ``"current"`` (command in A).
+        ``"current"`` (command in A, the default: haptic devices render torque) or ``"voltage"``
+        (PWM H-bridge, command in V).
     supply_V:
         Bridge supply voltage, also the voltage limit (> 0).
     pwm_frequency_Hz:
@@ -60,7 +61,7 @@ class DriverParams:
         Largest current command (> 0), current mode.
     """
 
-    mode: str = "voltage"
+    mode: str = "current"
     supply_V: float = 24.0
     pwm_frequency_Hz: float = 20e3
     duty_bits: int = 12

@@ -27,11 +27,15 @@ from haptics import (
 MOTOR = DCMotorParams(viscous_friction_Nms=1e-6, coulomb_friction_Nm=0.0)
 IDEAL = DeviceConfig(
     motor=MOTOR,
-    driver=DriverParams(duty_bits=30, dead_time_s=0.0),
+    driver=DriverParams(mode="voltage", duty_bits=30, dead_time_s=0.0),
     current_sensor=AnalogSensorParams.ideal(),
     voltage_sensor=AnalogSensorParams.ideal(),
     mechanism=MechanismParams(handle_inertia_kgm2=1e-7),
 )
+
+
+# the default device in voltage mode (commands in volts)
+VOLTAGE = DeviceConfig(driver=DriverParams(mode="voltage"))
 
 
 def rng():
@@ -94,7 +98,7 @@ def test_tick_must_be_a_whole_multiple_of_the_physics_step():
 
 
 def test_one_tick_is_substeps_physics_steps():
-    dev = SimulatedDevice(DeviceConfig(), rng=rng())
+    dev = SimulatedDevice(VOLTAGE, rng=rng())
     for _ in range(5):
         dev.write([1.0])
     assert dev.tick == 5
@@ -117,7 +121,7 @@ def test_command_is_held_over_the_tick():
 
 
 def test_encoder_counts_are_floor_of_the_motor_angle():
-    dev = SimulatedDevice(DeviceConfig(), rng=rng())
+    dev = SimulatedDevice(VOLTAGE, rng=rng())
     for _ in range(300):
         dev.write([2.0])
         expected = math.floor(dev.true_motor_angle[0] * 4096 / (2 * math.pi))
@@ -172,7 +176,8 @@ def test_non_finite_command_applies_zero(bad, mode):
 
 
 def test_pwm_duty_quantisation_and_dead_time():
-    cfg = DeviceConfig(driver=DriverParams(duty_bits=8, dead_time_s=1e-6, pwm_frequency_Hz=20e3, supply_V=24.0))
+    cfg = DeviceConfig(driver=DriverParams(mode="voltage", duty_bits=8, dead_time_s=1e-6, pwm_frequency_Hz=20e3,
+                                           supply_V=24.0))
     dev = SimulatedDevice(cfg, rng=rng())
     dev.write([5.0])  # at rest, no current yet: only quantisation, to 24/2^7 V steps
     step = 24.0 / 2**7
@@ -185,7 +190,7 @@ def test_pwm_duty_quantisation_and_dead_time():
 
 
 def test_supply_limits_the_voltage():
-    dev = SimulatedDevice(DeviceConfig(), rng=rng())
+    dev = SimulatedDevice(VOLTAGE, rng=rng())
     dev.write([100.0])
     assert dev.true_voltage[0] == pytest.approx(24.0)
 
@@ -203,7 +208,7 @@ def test_hand_drags_the_handle_to_the_intent_speed():
 
 
 def test_joints_are_independent():
-    dev = SimulatedDevice(DeviceConfig(), rng=rng(), joints=2)
+    dev = SimulatedDevice(VOLTAGE, rng=rng(), joints=2)
     for _ in range(100):
         dev.write([1.0, -2.0])
     assert dev.true_motor_speed[0] > 0 > dev.true_motor_speed[1]
@@ -211,7 +216,7 @@ def test_joints_are_independent():
 
 
 def test_reset_restores_the_start():
-    dev = SimulatedDevice(DeviceConfig(), rng=rng())
+    dev = SimulatedDevice(VOLTAGE, rng=rng())
     for _ in range(50):
         dev.write([3.0])
     dev.reset()
