@@ -5,7 +5,9 @@ with ``(t_win, x_win)`` the oldest sample inside a window (15 ms for linear, 30 
 angular velocity). At a fixed tick that is the sample ``n = round(window_s / dt)`` ticks
 back; the denominator uses the recorded sample times, so timing jitter is accounted for.
 Until ``n`` samples have passed, the oldest sample seen is used. The estimate is the mean
-speed over the window: about ``window_s / 2`` of delay (7.5 ms at the default).
+speed over the window: about ``window_s / 2`` of delay (7.5 ms at the default). Should the
+window span no time (repeated time stamps), the last estimate is held rather than divided by
+zero.
 """
 
 from __future__ import annotations
@@ -57,6 +59,7 @@ class EncoderWindow(Estimator):
     def reset(self) -> None:
         self._head = 0  # index the next sample is written to
         self._count = 0  # samples seen, saturating at n + 1
+        self._last = 0.0
 
     def update(self, sample: Sample) -> float:
         size = self._n + 1
@@ -67,7 +70,8 @@ class EncoderWindow(Estimator):
         if self._count < size:
             self._count += 1
         oldest = (head - self._count + 1) % size
-        if oldest == head:
-            return 0.0
-        # v = (x_new - x_win) / (t_new - t_win)
-        return self._scale * (sample.counts - self._c[oldest]) / (sample.t_s - self._t[oldest])
+        span = sample.t_s - self._t[oldest]
+        if span > 0.0:
+            # v = (x_new - x_win) / (t_new - t_win)
+            self._last = self._scale * (sample.counts - self._c[oldest]) / span
+        return self._last

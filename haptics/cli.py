@@ -7,10 +7,13 @@ Errors in what the user gave (a bad config file, a bad option value) print one l
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from estimation.errors import ConfigError
 from haptics.config import DeviceConfig, dump_config, load_config
@@ -26,9 +29,50 @@ def _speeds(text: str) -> tuple[float, ...]:
     return values
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its usage errors on one line (``haptics: error: ...``, exit status 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"haptics: error: {message}\n")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="haptics", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    from estimation import estimator_names
+    from haptics.scenarios import SCENARIOS
+
+    parser = _Parser(prog="haptics", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    run = sub.add_parser("run", help="run the haptic loop on a scene (the simulated device by default)")
+    run.add_argument("scene", choices=SCENARIOS, help="the scene")
+    run.add_argument("--velocity", choices=estimator_names(), default="current",
+                     help="velocity source for force (default: %(default)s)")
+    run.add_argument("--shadow", default="all",
+                     help="estimators run beside it, comma-separated, 'all' or 'none' (default: all)")
+    run.add_argument("--observer-velocity", choices=estimator_names(),
+                     help="estimator the passivity observer uses (default: the velocity source)")
+    run.add_argument("--duration", type=_positive_float, help="seconds to run (default: the scene's)")
+    run.add_argument("--realtime", action="store_true", help="pace ticks to the wall clock (default: lockstep)")
+    run.add_argument("--rate", type=_positive_float, help="loop rate in Hz (default: the config's tick, 1000)")
+    run.add_argument("--config", type=Path, help="device TOML file (default: the scene's embedded device)")
+    run.add_argument("--passivity", choices=("on", "off"), default="on",
+                     help="passivity controller (default: %(default)s); the observer always runs")
+    run.add_argument("--vehicle-speed", type=_positive_float, default=20.0,
+                     help="steer-by-wire: vehicle speed, m/s (default: %(default)s)")
+    run.add_argument("--maneuver", choices=("sine", "step"), default="sine",
+                     help="steer-by-wire: the driver's steering script (default: %(default)s)")
+    run.add_argument("--seed", type=int, default=0, help="seed of the sensors' noise (default: %(default)s)")
+    run.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
 
     exp = sub.add_parser("velocity-experiment",
                          help="reproduce the paper's velocity experiment on the simulated device")
@@ -76,10 +120,55 @@ def _velocity_experiment(args: argparse.Namespace) -> int:
     return 0
 
 
+def _shadows(text: str, source: str) -> tuple[str, ...] | None:
+    from estimation import estimator_names
+
+    if text == "all":
+        return None
+    if text == "none":
+        return ()
+    names = tuple(x for x in text.split(",") if x)
+    for name in names:
+        if name not in estimator_names():
+            raise ConfigError("shadow", name, f"all, none, or names among {', '.join(estimator_names())}")
+    return tuple(n for n in names if n != source)
+
+
+def _run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from haptics.config import SimulationParams
+    from haptics.device import SimulatedDevice
+    from haptics.loop import HapticLoop, LoopParams
+    from haptics.passivity import PassivityParams
+    from haptics.run_report import format_summary
+    from haptics.scenarios import scenario
+
+    sc = scenario(args.scene, vehicle_speed_m_s=args.vehicle_speed, maneuver=args.maneuver)
+    config = sc.device if args.config is None else load_config(args.config)
+    if args.rate is not None:
+        step = config.simulation.physics_step_s
+        tick = 1.0 / args.rate
+        substeps = max(1, round(tick / step))
+        config = dataclasses.replace(config, simulation=SimulationParams(tick_s=tick, physics_step_s=tick / substeps))
+    params = LoopParams(velocity=args.velocity, shadows=_shadows(args.shadow, args.velocity),
+                        observer_velocity=args.observer_velocity, realtime=args.realtime,
+                        passivity=PassivityParams(enabled=args.passivity == "on"))
+    device = SimulatedDevice(config, rng=np.random.default_rng(args.seed), intent=sc.intent)
+    loop = HapticLoop(device, config, sc.build(config.simulation.tick_s), params)
+    result = loop.run(args.duration or sc.duration_s)
+    result.scene = sc.name
+    summary = result.summary()
+    print(json.dumps(summary) if args.json else format_summary(summary))
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     args = _parser().parse_args(argv)
     try:
+        if args.command == "run":
+            return _run(args)
         if args.command == "velocity-experiment":
             return _velocity_experiment(args)
         print(dump_config(_load(args.config)), end="")

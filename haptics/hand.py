@@ -105,17 +105,39 @@ class SpeedRamp(Intent):
 
 @dataclass(frozen=True)
 class Sinusoid(Intent):
-    """``angle = amplitude sin(2 pi f t)``."""
+    """``angle = amplitude sin(2 pi f t + phase)``."""
 
     amplitude_rad: float
     frequency_Hz: float
+    phase_rad: float = 0.0
 
     def __post_init__(self) -> None:
         checks.positive("frequency_Hz", self.frequency_Hz)
 
     def __call__(self, t: float) -> tuple[float, float, float]:
         w = 2.0 * math.pi * self.frequency_Hz
-        return self.amplitude_rad * math.sin(w * t), self.amplitude_rad * w * math.cos(w * t), 0.0
+        x = w * t + self.phase_rad
+        return self.amplitude_rad * math.sin(x), self.amplitude_rad * w * math.cos(x), 0.0
+
+
+@dataclass(frozen=True)
+class AngleStep(Intent):
+    """A step of the angle to ``angle_rad`` at ``start_s``, taken at constant speed over ``rise_s``."""
+
+    angle_rad: float
+    start_s: float
+    rise_s: float
+
+    def __post_init__(self) -> None:
+        checks.positive("rise_s", self.rise_s)
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        if t <= self.start_s:
+            return 0.0, 0.0, 0.0
+        if t >= self.start_s + self.rise_s:
+            return self.angle_rad, 0.0, 0.0
+        speed = self.angle_rad / self.rise_s
+        return speed * (t - self.start_s), speed, 0.0
 
 
 @dataclass(frozen=True)

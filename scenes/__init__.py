@@ -1,4 +1,19 @@
-"""Virtual environments rendered by the haptic loop (walls, dampers, a steer-by-wire wheel).
+"""Virtual environments rendered by the haptic loop: each is an MJCF file of geometry plus a
+small Python module that computes the torque from the handle's angle and speed."""
 
-Each scene will be an MJCF file plus a small Python module; none exists yet.
-"""
+from scenes.base import Scene
+from scenes.damper import Damper, DamperParams
+from scenes.steer_by_wire import SteerByWire, SteeringParams, VehicleParams, steady_state
+from scenes.wall import Wall, WallParams
+
+__all__ = [
+    "Damper",
+    "DamperParams",
+    "Scene",
+    "SteerByWire",
+    "SteeringParams",
+    "VehicleParams",
+    "Wall",
+    "WallParams",
+    "steady_state",
+]

@@ -1,0 +1,351 @@
+"""The 1 kHz haptic loop.
+
+One tick, in order (``HapticLoop.run``):
+
+1. read the device's sample;
+2. safety checks the sample (a faulty one is not estimated: the estimators are reset);
+3. the velocity source estimates the motor's speed; every shadow estimator runs too, on the
+   same sample, recorded and never used for force;
+4. the scene renders a torque from the handle's angle (from the encoder) and speed (the source's
+   estimate through the transmission ratio);
+5. the passivity observer accounts the port's energy and its controller adds damping;
+6. safety ramps, saturates or zeroes the torque;
+7. the torque becomes the driver's command (current ``tau / (N K)``, or in voltage mode the
+   voltage ``R i + K w_hat`` that drives that current at the estimated speed) and is written;
+8. everything is stored into preallocated columns.
+
+The same code runs lockstep (a simulated device, ticks back to back) or in real time (paced to
+the wall clock; see :mod:`haptics.pacing`). Per tick it allocates nothing and does no numpy
+scalar maths; the garbage collector is off while the loop runs. Nothing in it raises: faults
+become zero torque and events (:mod:`haptics.safety`).
+
+With a simulated device the loop also keeps the truth: the true handle speed and the *true*
+energy at the port, ``E_true(n) = E_true(n-1) - tau(n-1) (theta(n) - theta(n-1))``, the work
+of the torque held over the last tick on the true motion, beside the observer's estimate of it.
+"""
+
+from __future__ import annotations
+
+import gc
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from estimation import Estimator, Sample, estimator_names, make_estimator
+from estimation.errors import ConfigError
+from haptics.config import DeviceConfig
+from haptics.contacts import ContactTracker
+from haptics.driver import DriveMode
+from haptics.pacing import Pacer, timing_summary
+from haptics.passivity import PassivityController, PassivityParams
+from haptics.safety import Fault, SafetyParams, SafetySupervisor
+from scenes import Scene
+
+__all__ = ["Device", "HapticLoop", "LoopParams", "RunResult"]
+
+
+class Device(Protocol):
+    """What the loop needs of a device (simulated or real)."""
+
+    n_joints: int
+    dt_s: float
+
+    def read(self) -> tuple[Sample, ...]: ...
+
+    def write(self, commands: list[float]) -> None: ...
+
+    def reset(self) -> None: ...
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoopParams:
+    """How the loop runs.
+
+    Attributes
+    ----------
+    velocity:
+        Registered name of the velocity source used for force.
+    shadows:
+        Names of the estimators run beside it; ``None`` for every other registered one.
+    observer_velocity:
+        Name of the estimator whose speed the passivity observer uses; ``None``: the source.
+    realtime:
+        Pace ticks to the wall clock (else lockstep).
+    passivity, safety:
+        Their settings.
+    """
+
+    velocity: str = "current"
+    shadows: tuple[str, ...] | None = None
+    observer_velocity: str | None = None
+    realtime: bool = False
+    passivity: PassivityParams = field(default_factory=PassivityParams)
+    safety: SafetyParams = field(default_factory=SafetyParams)
+
+    def __post_init__(self) -> None:
+        names = estimator_names()
+        expected = f"one of {', '.join(names)}"
+        if self.velocity not in names:
+            raise ConfigError("velocity", self.velocity, expected)
+        for name in self.shadows or ():
+            if name not in names:
+                raise ConfigError("shadows", name, expected)
+        if self.observer_velocity is not None and self.observer_velocity not in names:
+            raise ConfigError("observer_velocity", self.observer_velocity, expected)
+
+    def estimator_order(self) -> list[str]:
+        """Source first, then the shadows (the observer's estimator among them if it is neither)."""
+        shadows = [n for n in estimator_names() if n != self.velocity] if self.shadows is None else [
+            n for n in self.shadows if n != self.velocity]
+        if self.observer_velocity not in (None, self.velocity, *shadows):
+            shadows.append(self.observer_velocity)
+        return [self.velocity, *shadows]
+
+
+#: Columns of every run (float64 unless noted), one row per tick.
+COLUMNS = ("t_s", "angle_rad", "tau_scene_Nm", "tau_Nm", "command", "alpha_Nms_rad", "energy_obs_J",
+           "pc_dissipated_J", "contact_depth_rad", "current_A", "voltage_V")
+#: Columns a simulated device adds.
+TRUTH_COLUMNS = ("true_angle_rad", "true_speed_rad_s", "energy_true_J")
+
+
+@dataclass
+class RunResult:
+    """What one run produced: the columns (handle units), the estimates, events and timing."""
+
+    scene: str
+    params: LoopParams
+    ticks: int
+    dt_s: float
+    columns: dict[str, NDArray[np.float64]]
+    counts: NDArray[np.int64]
+    fault_code: NDArray[np.int8]
+    speeds: dict[str, NDArray[np.float64]]
+    faults: list[tuple[int, Fault]]
+    contacts: ContactTracker
+    timing: dict[str, Any]
+    saturated_ticks: int
+    has_truth: bool
+
+    def summary(self) -> dict[str, Any]:
+        """The run summarised, as the ``--json`` object of ``haptics run``."""
+        c = self.columns
+        events = self.contacts.events
+        out: dict[str, Any] = {
+            "scene": self.scene,
+            "velocity": self.params.velocity,
+            "shadows": [n for n in self.speeds if n != self.params.velocity],
+            "observer_velocity": self.params.observer_velocity or self.params.velocity,
+            "passivity": "on" if self.params.passivity.enabled else "off",
+            "duration_s": round(self.ticks * self.dt_s, 6),
+            "ticks": self.ticks,
+            "contacts": {
+                "count": len(events),
+                "peak_torque_Nm": _r(max((e.peak_torque_Nm for e in events), default=0.0)),
+                "max_penetration_rad": _r(max((e.max_depth_rad for e in events), default=0.0)),
+                "events": [e.to_json() for e in events],
+            },
+            "torque": {"peak_command_Nm": _r(float(np.abs(c["tau_Nm"]).max(initial=0.0))),
+                       "saturated_ticks": self.saturated_ticks},
+            "energy": {
+                "observed_J": _r(_last(c["energy_obs_J"])),
+                "observed_min_J": _r(float(c["energy_obs_J"].min(initial=0.0))),
+                "pc_dissipated_J": _r(_last(c["pc_dissipated_J"])),
+                "pc_active_ticks": int(np.count_nonzero(c["alpha_Nms_rad"])),
+            },
+            "faults": {
+                "ticks": int(np.count_nonzero(self.fault_code)),
+                "events": [{"tick": t, "kind": f.label} for t, f in self.faults],
+            },
+            "timing": self.timing,
+        }
+        if self.has_truth:
+            out["energy"]["true_J"] = _r(_last(c["energy_true_J"]))
+            out["energy"]["true_min_J"] = _r(float(c["energy_true_J"].min(initial=0.0)))
+            truth = c["true_speed_rad_s"]
+            out["velocity_error_rad_s"] = {name: _error(v, truth) for name, v in self.speeds.items()}
+        return out
+
+
+def _r(x: float) -> float:
+    return float(f"{x:.6g}")
+
+
+def _last(a: NDArray[np.float64]) -> float:
+    return float(a[-1]) if a.size else 0.0
+
+
+def _error(estimate: NDArray[np.float64], truth: NDArray[np.float64]) -> dict[str, float]:
+    err = estimate - truth
+    return {"rms": _r(float(np.sqrt(np.mean(err * err)))) if err.size else 0.0,
+            "bias": _r(float(err.mean())) if err.size else 0.0,
+            "max_abs": _r(float(np.abs(err).max(initial=0.0)))}
+
+
+class HapticLoop:
+    """Runs a scene on a one-joint device (see the module docstring).
+
+    Parameters
+    ----------
+    device:
+        The device; ``SimulatedDevice`` adds the truth columns.
+    config:
+        What the device is (tick, encoder, motor, transmission, driver); the estimators'
+        believed motor model is its motor.
+    scene:
+        The virtual environment.
+    params:
+        Velocity source, shadows, passivity and safety settings.
+    estimator_params:
+        Optional parameters per estimator name.
+    """
+
+    def __init__(self, device: Device, config: DeviceConfig, scene: Scene, params: LoopParams | None = None,
+                 estimator_params: dict[str, Any] | None = None) -> None:
+        if device.n_joints != 1:
+            raise ConfigError("joints", device.n_joints, "a one-joint device for a rotary scene")
+        self.device = device
+        self.config = config
+        self.scene = scene
+        self.params = params or LoopParams()
+        self.dt_s = config.simulation.tick_s
+        setup = config.estimator_setup()
+        extra = estimator_params or {}
+        self.names = self.params.estimator_order()
+        self.estimators: list[Estimator] = [make_estimator(n, setup, extra.get(n)) for n in self.names]
+        observer = self.params.observer_velocity or self.params.velocity
+        self._observer_index = self.names.index(observer)
+        m, mech, drv = config.motor, config.mechanism, config.driver
+        self._ratio = mech.transmission_ratio
+        self._rad_per_count = setup.rad_per_count
+        self._K, self._R = m.torque_constant_NmA, m.resistance_ohm
+        self._voltage_mode = drv.drive_mode is DriveMode.VOLTAGE
+        self._supply = drv.supply_V
+        torque_limit = drv.current_limit_A * abs(m.torque_constant_NmA) * self._ratio
+        self.passivity = PassivityController(self.params.passivity, self.dt_s)
+        self.safety = SafetySupervisor(self.params.safety, self.dt_s, config.encoder.counts_per_rev, torque_limit)
+        self.contacts = ContactTracker(self.dt_s)
+        self._truth = hasattr(device, "true_motor_angle")
+
+    def run(self, duration_s: float) -> RunResult:
+        """Run ``duration_s`` of ticks from the device's and the scene's initial state."""
+        if not (isinstance(duration_s, int | float) and math.isfinite(duration_s) and duration_s > 0):
+            raise ConfigError("duration", duration_s, "a positive number of seconds")
+        n = round(duration_s / self.dt_s)
+        device, scene, pc, safety, contacts = self.device, self.scene, self.passivity, self.safety, self.contacts
+        device.reset()
+        scene.reset()
+        pc.reset()
+        safety.reset()
+        contacts.reset()
+        for est in self.estimators:
+            est.reset()
+        cols = {name: np.zeros(n) for name in COLUMNS + (TRUTH_COLUMNS if self._truth else ())}
+        counts_col = np.zeros(n, dtype=np.int64)
+        fault_col = np.zeros(n, dtype=np.int8)
+        speeds = {name: np.zeros(n) for name in self.names}
+        faults: list[tuple[int, Fault]] = []
+        pacer = Pacer(round(self.dt_s * 1e9), n, realtime=self.params.realtime)
+
+        # locals for the hot loop
+        estimators = self.estimators
+        speed_cols = [speeds[name] for name in self.names]
+        n_est = len(estimators)
+        values = [0.0] * n_est
+        obs_i = self._observer_index
+        ratio, per_count, K, R = self._ratio, self._rad_per_count, self._K, self._R
+        voltage_mode, supply = self._voltage_mode, self._supply
+        inv_ratio_K = 1.0 / (ratio * K)
+        (t_c, angle_c, tau_s_c, tau_c, cmd_c, alpha_c, e_c, diss_c, depth_c, i_c, v_c) = (
+            cols[name] for name in COLUMNS)
+        truth = self._truth
+        if truth:
+            true_angle_c, true_speed_c, e_true_c = (cols[name] for name in TRUTH_COLUMNS)
+            true_angle, true_speed = device.true_motor_angle, device.true_motor_speed
+        command = [0.0]
+        tau_prev = 0.0
+        theta_true_prev = 0.0
+        e_true = 0.0
+        active_fault = Fault.NONE
+        check_sample, check_overrun, limit = safety.check_sample, safety.check_overrun, safety.command
+        overran = False
+
+        gc_was_enabled = gc.isenabled()
+        gc.collect()
+        gc.disable()
+        try:
+            pacer.start()
+            for k in range(n):
+                started = pacer.begin(k)
+                sample = device.read()[0]
+                # the device overwrites its sample in place: store it before writing
+                t_c[k] = sample.t_s
+                counts_col[k] = sample.counts
+                i_c[k] = sample.current_A
+                v_c[k] = sample.voltage_V
+                fault = check_sample(sample)
+                if fault is Fault.NONE and overran:
+                    fault = check_overrun(k, True)
+                if fault is Fault.NONE:
+                    for j in range(n_est):
+                        w = estimators[j].update(sample)
+                        values[j] = w
+                        speed_cols[j][k] = w
+                else:
+                    for j in range(n_est):
+                        estimators[j].reset()
+                        values[j] = 0.0
+                theta = sample.counts * per_count / ratio
+                omega = values[0] / ratio
+                tau_scene = scene.render(theta, omega)
+                tau_total = pc.update(tau_scene, values[obs_i] / ratio)
+                tau, fault = limit(fault, tau_total)
+                pc.applied(tau)
+                if fault is not active_fault:
+                    if fault is not Fault.NONE:
+                        faults.append((k, fault))
+                    active_fault = fault
+                # i = tau / (N K); voltage mode: V = R i + K w_hat
+                current = tau * inv_ratio_K
+                if voltage_mode:
+                    v = R * current + K * values[0]
+                    command[0] = supply if v > supply else (-supply if v < -supply else v)
+                else:
+                    command[0] = current
+                device.write(command)
+                angle_c[k] = theta
+                tau_s_c[k] = tau_scene
+                tau_c[k] = tau
+                cmd_c[k] = command[0]
+                alpha_c[k] = pc.alpha
+                e_c[k] = pc.energy_J
+                diss_c[k] = pc.dissipated_J
+                depth_c[k] = scene.contact_depth_rad
+                fault_col[k] = fault
+                if truth:
+                    # E_true(n) = E_true(n-1) - tau(n-1) (theta(n) - theta(n-1)), at the sample's time
+                    theta_true = true_angle[0] / ratio
+                    step = -tau_prev * (theta_true - theta_true_prev) if k else 0.0
+                    e_true += step
+                    theta_true_prev = theta_true
+                    true_angle_c[k] = theta_true
+                    true_speed_c[k] = true_speed[0] / ratio
+                    e_true_c[k] = e_true
+                else:
+                    step = 0.0
+                contacts.update(k, scene.contact_depth_rad, tau_scene, step, pc.alpha != 0.0)
+                tau_prev = tau
+                overran = pacer.end(k, started)
+        finally:
+            if gc_was_enabled:
+                gc.enable()
+        contacts.finish(n)
+        for name in speeds:
+            speeds[name] /= self._ratio
+        return RunResult(scene=scene.name, params=self.params, ticks=n, dt_s=self.dt_s, columns=cols,
+                         counts=counts_col, fault_code=fault_col, speeds=speeds, faults=faults,
+                         contacts=contacts, timing=timing_summary(pacer, n),
+                         saturated_ticks=safety.saturated_ticks, has_truth=truth)

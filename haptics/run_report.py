@@ -1,0 +1,47 @@
+"""The human-readable summary of a ``haptics run``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["format_summary"]
+
+
+def _stats(s: dict[str, float]) -> str:
+    return f"min {s['min']:.1f}  mean {s['mean']:.1f}  p99 {s['p99']:.1f}  max {s['max']:.1f} us"
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """``summary`` (from :meth:`haptics.loop.RunResult.summary`) as a few aligned lines."""
+    s = summary
+    c, e, t, f = s["contacts"], s["energy"], s["timing"], s["faults"]
+    lines = [
+        f"{s['scene']}: {s['duration_s']:g} s, {s['ticks']} ticks, velocity {s['velocity']}, "
+        f"passivity {s['passivity']} (observer on {s['observer_velocity']})",
+        f"contacts        {c['count']}, peak torque {c['peak_torque_Nm'] * 1e3:.2f} mN m, "
+        f"max penetration {c['max_penetration_rad'] * 1e3:.2f} mrad",
+    ]
+    for event in c["events"]:
+        release = "open" if event["release_tick"] is None else f"{event['duration_s']:.3f} s"
+        lines.append(f"  contact {event['index']}: tick {event['onset_tick']}, {release}, "
+                     f"peak {event['peak_torque_Nm'] * 1e3:.2f} mN m, depth {event['max_depth_rad'] * 1e3:.2f} mrad, "
+                     f"energy in {event['energy_in_J'] * 1e3:.3f} / out {event['energy_out_J'] * 1e3:.3f} mJ")
+    energy = f"energy          observed {e['observed_J'] * 1e3:.3f} mJ (min {e['observed_min_J'] * 1e3:.3f})"
+    if "true_J" in e:
+        energy += f", true {e['true_J'] * 1e3:.3f} mJ (min {e['true_min_J'] * 1e3:.3f})"
+    lines.append(energy)
+    lines.append(f"passivity ctl   active {e['pc_active_ticks']} ticks, dissipated {e['pc_dissipated_J'] * 1e3:.3f} mJ")
+    lines.append(f"torque          peak {s['torque']['peak_command_Nm'] * 1e3:.2f} mN m, "
+                 f"saturated {s['torque']['saturated_ticks']} ticks")
+    if "velocity_error_rad_s" in s:
+        lines.append("velocity error  (handle, rad/s)      rms     bias  max abs")
+        for name, err in s["velocity_error_rad_s"].items():
+            mark = "*" if name == s["velocity"] else " "
+            lines.append(f"  {mark} {name:<30} {err['rms']:>7.3f} {err['bias']:>+8.3f} {err['max_abs']:>8.3f}")
+    kinds = ", ".join(f"{ev['kind']} at tick {ev['tick']}" for ev in f["events"][:5]) or "none"
+    lines.append(f"faults          {f['ticks']} ticks: {kinds}")
+    lines.append(f"timing ({t['mode']})  execution {_stats(t['execution_us'])}")
+    lines.append(f"                    period    {_stats(t['period_us'])}")
+    extra = f", p99 period error {t['period_error_p99_us']:.1f} us" if "period_error_p99_us" in t else ""
+    lines.append(f"                    overruns {t['overruns']}, skipped periods {t['skipped_periods']}{extra}")
+    return "\n".join(lines)
