@@ -192,12 +192,12 @@ class SimulatedDevice:
 
     def _sense(self, j: int, v_start: float) -> None:
         ratio = self._ratio
-        angle = float(self._qpos[self._qadr[j]]) * ratio
-        speed = float(self._qvel[self._dadr[j]]) * ratio
+        angle = self._qpos.item(self._qadr[j]) * ratio
+        speed = self._qvel.item(self._dadr[j]) * ratio
         voltage_mode = self._mode is DriveMode.VOLTAGE
         v = v_start if voltage_mode else self._current_mode_voltage(self._i_cmd[j], speed)
         i_prev = self.true_current[j]
-        i = float(self._act[self._actadr[j]]) if self._has_L else (v - self._K * speed) / self._R
+        i = self._act.item(self._actadr[j]) if self._has_L else (v - self._K * speed) / self._R
         self.true_motor_angle[j] = angle
         self.true_motor_speed[j] = speed
         self.true_current[j] = i

@@ -243,10 +243,12 @@ class HapticLoop:
         contacts.reset()
         for est in self.estimators:
             est.reset()
-        cols = {name: np.zeros(n) for name in COLUMNS + (TRUTH_COLUMNS if self._truth else ())}
-        counts_col = np.zeros(n, dtype=np.int64)
-        fault_col = np.zeros(n, dtype=np.int8)
-        speeds = {name: np.zeros(n) for name in self.names}
+        # preallocated Python lists (a list store costs a fifth of a numpy one), made arrays at the end
+        names = COLUMNS + (TRUTH_COLUMNS if self._truth else ())
+        cols = {name: [0.0] * n for name in names}
+        counts_col = [0] * n
+        fault_col = [0] * n
+        speeds = {name: [0.0] * n for name in self.names}
         faults: list[tuple[int, Fault]] = []
         pacer = Pacer(round(self.dt_s * 1e9), n, realtime=self.params.realtime)
 
@@ -343,9 +345,9 @@ class HapticLoop:
             if gc_was_enabled:
                 gc.enable()
         contacts.finish(n)
-        for name in speeds:
-            speeds[name] /= self._ratio
-        return RunResult(scene=scene.name, params=self.params, ticks=n, dt_s=self.dt_s, columns=cols,
-                         counts=counts_col, fault_code=fault_col, speeds=speeds, faults=faults,
+        return RunResult(scene=scene.name, params=self.params, ticks=n, dt_s=self.dt_s,
+                         columns={name: np.array(cols[name]) for name in names},
+                         counts=np.array(counts_col, dtype=np.int64), fault_code=np.array(fault_col, dtype=np.int8),
+                         speeds={name: np.array(v) / self._ratio for name, v in speeds.items()}, faults=faults,
                          contacts=contacts, timing=timing_summary(pacer, n),
                          saturated_ticks=safety.saturated_ticks, has_truth=truth)

@@ -153,7 +153,6 @@ class AnalogChannel:
     """
 
     def __init__(self, params: AnalogSensorParams, dt_s: float, rng: np.random.Generator) -> None:
-        self._p = params
         self._rng = rng
         self._n = params.oversampling
         tau = 0.0 if math.isinf(params.bandwidth_Hz) else 1.0 / (2.0 * math.pi * params.bandwidth_Hz)
@@ -164,15 +163,18 @@ class AnalogChannel:
         self._decay = [math.exp(-e / tau) if tau > 0.0 else 0.0 for e in self._elapsed]
         self._gain = params.sensitivity_V_per_unit
         self._zero = params.zero_V
-        self._offset = params.offset
+        # v = zero + gain (y + offset) = output_at_zero + gain y
+        self._output_at_zero = params.zero_V + params.sensitivity_V_per_unit * params.offset
         self._sigma_V = params.noise_rms * abs(params.sensitivity_V_per_unit)
         self._bits = params.adc_bits
         self._codes_max = 2**params.adc_bits - 1
         self._lsb_V = (params.adc_high_V - params.adc_low_V) / 2**params.adc_bits if params.adc_bits else 0.0
+        self._inv_lsb = 1.0 / self._lsb_V if params.adc_bits else 0.0
         self._low = params.adc_low_V
-        self._high = params.adc_high_V
+        # noise in volts, drawn in blocks (all zeros for a noiseless sensor)
         self._noise: list[float] = []
         self._noise_at = 0
+        self._refill()
         self.reset(0.0)
 
     def reset(self, x: float) -> None:
@@ -180,13 +182,12 @@ class AnalogChannel:
         self._y = x
         self.saturated = False
 
-    def _next_noise(self) -> float:
-        if self._noise_at == len(self._noise):
-            self._noise = self._rng.standard_normal(_NOISE_BLOCK).tolist()
-            self._noise_at = 0
-        z = self._noise[self._noise_at]
-        self._noise_at += 1
-        return z
+    def _refill(self) -> None:
+        if self._sigma_V > 0.0:
+            self._noise = (self._sigma_V * self._rng.standard_normal(_NOISE_BLOCK)).tolist()
+        elif not self._noise:
+            self._noise = [0.0] * _NOISE_BLOCK
+        self._noise_at = 0
 
     def measure(self, x_start: float, x_end: float) -> float:
         """Read the channel at the end of a tick over which the input went linearly from
@@ -198,24 +199,30 @@ class AnalogChannel:
         y0 = self._y
         slope = (x_end - x_start) / self._dt
         s_tau = slope * self._tau
+        a = y0 - x_start + s_tau
+        start = x_start - s_tau
+        v0, gain = self._output_at_zero, self._gain
+        bits, low, lsb, inv_lsb, top = self._bits, self._low, self._lsb_V, self._inv_lsb, self._codes_max
+        noise = self._noise
         total = 0.0
         saturated = False
         y = y0
         for j in range(self._n):
-            elapsed, decay = self._elapsed[j], self._decay[j]
+            if self._noise_at == _NOISE_BLOCK:
+                self._refill()
+                noise = self._noise
             # y' = (x - y)/tau with x = x_start + slope t:
             # y(t) = x(t) - slope tau + (y(0) - x_start + slope tau) exp(-t/tau)
-            y = x_start + slope * elapsed - s_tau + (y0 - x_start + s_tau) * decay
-            v = self._zero + self._gain * (y + self._offset)
-            if self._sigma_V > 0.0:
-                v += self._sigma_V * self._next_noise()
-            if self._bits:
+            y = start + slope * self._elapsed[j] + a * self._decay[j]
+            v = v0 + gain * y + noise[self._noise_at]
+            self._noise_at += 1
+            if bits:
                 # nearest code, clipped at the rails
-                code = math.floor((v - self._low) / self._lsb_V + 0.5)
-                if code <= 0 or code >= self._codes_max:
+                code = math.floor((v - low) * inv_lsb + 0.5)
+                if code <= 0 or code >= top:
                     saturated = True
-                    code = 0 if code < 0 else (code if code < self._codes_max else self._codes_max)
-                v = self._low + code * self._lsb_V
+                    code = 0 if code < 0 else (code if code < top else top)
+                v = low + code * lsb
             total += v
         self._y = y
         self.saturated = saturated
