@@ -10,12 +10,14 @@ import argparse
 import dataclasses
 import json
 import math
+import os
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from estimation.errors import ConfigError
+from estimation.errors import ConfigError, HapticsError
 from haptics.config import DeviceConfig, dump_config, load_config
 
 __all__ = ["main"]
@@ -73,6 +75,14 @@ def _parser() -> argparse.ArgumentParser:
                      help="steer-by-wire: the driver's steering script (default: %(default)s)")
     run.add_argument("--seed", type=int, default=0, help="seed of the sensors' noise (default: %(default)s)")
     run.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+    run.add_argument("--record", type=Path, metavar="FILE.rrd", help="record the run to a Rerun file")
+    run.add_argument("--spawn", action="store_true", help="also stream the recording to a Rerun viewer")
+
+    rep = sub.add_parser("replay", help="list a recording's contact events, re-estimate them offline")
+    rep.add_argument("file", type=Path, help="a .rrd file written by haptics run --record")
+    rep.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    rep.add_argument("--event", type=int, metavar="N", help="open the viewer at contact event N")
+    rep.add_argument("--estimator", choices=estimator_names(), help="re-estimate the run offline with this estimator")
 
     exp = sub.add_parser("velocity-experiment",
                          help="reproduce the paper's velocity experiment on the simulated device")
@@ -154,12 +164,71 @@ def _run(args: argparse.Namespace) -> int:
     params = LoopParams(velocity=args.velocity, shadows=_shadows(args.shadow, args.velocity),
                         observer_velocity=args.observer_velocity, realtime=args.realtime,
                         passivity=PassivityParams(enabled=args.passivity == "on"))
-    device = SimulatedDevice(config, rng=np.random.default_rng(args.seed), intent=sc.intent)
-    loop = HapticLoop(device, config, sc.build(config.simulation.tick_s), params)
-    result = loop.run(args.duration or sc.duration_s)
+    device = SimulatedDevice(config, rng=np.random.default_rng(args.seed), intent=sc.intent,
+                             scene_mjcf=sc.scene_mjcf())
+    scene = sc.build(config.simulation.tick_s)
+    scene.place(device.model)
+    recorder = None
+    if args.record is not None:
+        from haptics.recording import Recorder, RecordingParams
+
+        spawn = args.spawn and _has_display()
+        if args.spawn and not spawn:
+            print("haptics: no display here: recording to the file only", file=sys.stderr)
+        run_properties = {"scene": sc.name, "seed": args.seed, **params.describe()}
+        recorder = Recorder(RecordingParams(path=args.record, spawn=spawn), config, run_properties, device.model)
+    loop = HapticLoop(device, config, scene, params, recorder=recorder)
+    stopped = []
+
+    def stop(signum: int, _frame: object) -> None:
+        stopped.append(signum)
+        loop.request_stop()
+
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        if recorder is not None:
+            print(f"recording to {args.record}", file=sys.stderr, flush=True)
+        result = loop.run(args.duration or sc.duration_s)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     result.scene = sc.name
     summary = result.summary()
     print(json.dumps(summary) if args.json else format_summary(summary))
+    return 128 + stopped[0] if stopped else 0
+
+
+def _has_display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from haptics.replay import format_events, read_recording, reestimate
+
+    recording = read_recording(args.file)
+    if recording.salvaged:
+        print(f"haptics: warning: {args.file} ends in a block torn by a kill; read up to tick "
+              f"{recording.ticks}, its last completed block", file=sys.stderr)
+    if args.event is not None:
+        events = recording.events
+        if not 0 <= args.event < len(events):
+            raise ConfigError("event", args.event, f"an event index from 0 to {len(events) - 1}")
+        tick = events[args.event]["onset_tick"]
+        if not _has_display():
+            print(f"no display here: open {args.file} in the Rerun viewer (rerun {args.file}) "
+                  f"and go to tick {tick} on the tick timeline")
+            return 0
+        import rerun as rr
+
+        rr.spawn(connect=False)
+        print(f"viewer started: open {args.file} there and go to tick {tick} on the tick timeline")
+        return 0
+    offline = reestimate(recording, args.estimator) if args.estimator else None
+    if args.json:
+        print(json.dumps({"file": str(args.file), "properties": recording.run, "events": recording.events,
+                          "reestimated": offline}))
+    else:
+        print(format_events(recording, offline))
     return 0
 
 
@@ -169,11 +238,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "run":
             return _run(args)
+        if args.command == "replay":
+            return _replay(args)
         if args.command == "velocity-experiment":
             return _velocity_experiment(args)
         print(dump_config(_load(args.config)), end="")
         return 0
-    except ConfigError as error:
+    except HapticsError as error:
         print(f"haptics: error: {error}", file=sys.stderr)
         return 2
 

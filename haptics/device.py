@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from xml.etree import ElementTree
 
 import mujoco
 import numpy as np
@@ -34,11 +35,24 @@ from haptics.sensors import AnalogChannel, Encoder
 __all__ = ["SimulatedDevice", "device_mjcf"]
 
 
-def device_mjcf(config: DeviceConfig, joints: int = 1) -> str:
+def _worldbody_of(mjcf: str) -> str:
+    """The children of the ``<worldbody>`` of an MJCF document, as MJCF text."""
+    try:
+        root = ElementTree.fromstring(mjcf)
+    except ElementTree.ParseError as error:
+        raise ConfigError("scene_mjcf", "<xml>", f"well-formed MJCF ({error})") from None
+    world = root.find("worldbody")
+    if world is None:
+        raise ConfigError("scene_mjcf", "<xml>", "an MJCF document with a <worldbody>")
+    return "".join(ElementTree.tostring(child, encoding="unicode") for child in world)
+
+
+def device_mjcf(config: DeviceConfig, joints: int = 1, scene_mjcf: str | None = None) -> str:
     """The MJCF of ``joints`` independent rotary axes built from ``config``.
 
     Per joint ``j``: hinge ``axis{j}``, motor actuator ``motor{j}`` and, with a hand,
-    ``hand{j}``; the handle carries a disc and a pointer, for the viewer.
+    ``hand{j}``; the handle carries a disc and a pointer, for the viewer. A scene's MJCF
+    (``scene_mjcf``) contributes the bodies of its ``<worldbody>``: its geometry.
     """
     m, mech, hand = config.motor, config.mechanism, config.hand
     ratio = mech.transmission_ratio
@@ -68,9 +82,11 @@ def device_mjcf(config: DeviceConfig, joints: int = 1) -> str:
             actuators.append(f"""
     <general name="hand{j}" joint="axis{j}" gaintype="fixed" gainprm="1" biastype="affine"
              biasprm="0 {-hand.stiffness_Nm_rad!r} {-hand.damping_Nms_rad!r}"/>""")
+    scene = _worldbody_of(scene_mjcf) if scene_mjcf is not None else ""
     return f"""<mujoco model="rotary-device">
   <option timestep="{config.simulation.physics_step_s!r}" integrator="implicitfast"/>
   <worldbody>{"".join(bodies)}
+    {scene}
   </worldbody>
   <actuator>{"".join(actuators)}
   </actuator>
@@ -91,6 +107,8 @@ class SimulatedDevice:
         Number of axes (>= 1).
     intent:
         The hand's intent per joint (one for all, or a sequence); ignored without a hand.
+    scene_mjcf:
+        A scene's MJCF, whose geometry joins the model (for viewers and replays).
 
     Commands (:meth:`write`) are volts in voltage mode and amperes in current mode, one per
     joint. Readings (:meth:`read`) are one :class:`~estimation.Sample` per joint, overwritten
@@ -98,13 +116,13 @@ class SimulatedDevice:
     """
 
     def __init__(self, config: DeviceConfig, *, rng: np.random.Generator, joints: int = 1,
-                 intent: Intent | Sequence[Intent] | None = None) -> None:
+                 intent: Intent | Sequence[Intent] | None = None, scene_mjcf: str | None = None) -> None:
         if isinstance(joints, bool) or not isinstance(joints, int) or joints < 1:
             raise ConfigError("joints", joints, "an integer >= 1")
         self.config = config
         self.n_joints = joints
         self.dt_s = config.simulation.tick_s
-        self.model = mujoco.MjModel.from_xml_string(device_mjcf(config, joints))
+        self.model = mujoco.MjModel.from_xml_string(device_mjcf(config, joints, scene_mjcf))
         self.data = mujoco.MjData(self.model)
         # views into MjData's memory, fetched once (each property access builds a new view)
         self._qpos, self._qvel, self._act, self._ctrl = self.data.qpos, self.data.qvel, self.data.act, self.data.ctrl

@@ -41,6 +41,7 @@ from haptics.contacts import ContactTracker
 from haptics.driver import DriveMode
 from haptics.pacing import Pacer, timing_summary
 from haptics.passivity import PassivityController, PassivityParams
+from haptics.recording import Recorder
 from haptics.safety import Fault, SafetyParams, SafetySupervisor
 from scenes import Scene
 
@@ -95,6 +96,12 @@ class LoopParams:
                 raise ConfigError("shadows", name, expected)
         if self.observer_velocity is not None and self.observer_velocity not in names:
             raise ConfigError("observer_velocity", self.observer_velocity, expected)
+
+    def describe(self) -> dict[str, Any]:
+        """The settings a recording keeps (flat, for its properties)."""
+        return {"velocity": self.velocity, "estimators": ",".join(self.estimator_order()),
+                "observer_velocity": self.observer_velocity or self.velocity,
+                "passivity": "on" if self.passivity.enabled else "off", "realtime": self.realtime}
 
     def estimator_order(self) -> list[str]:
         """Source first, then the shadows (the observer's estimator among them if it is neither)."""
@@ -204,7 +211,7 @@ class HapticLoop:
     """
 
     def __init__(self, device: Device, config: DeviceConfig, scene: Scene, params: LoopParams | None = None,
-                 estimator_params: dict[str, Any] | None = None) -> None:
+                 estimator_params: dict[str, Any] | None = None, recorder: Recorder | None = None) -> None:
         if device.n_joints != 1:
             raise ConfigError("joints", device.n_joints, "a one-joint device for a rotary scene")
         self.device = device
@@ -229,6 +236,12 @@ class HapticLoop:
         self.safety = SafetySupervisor(self.params.safety, self.dt_s, config.encoder.counts_per_rev, torque_limit)
         self.contacts = ContactTracker(self.dt_s)
         self._truth = hasattr(device, "true_motor_angle")
+        self.recorder = recorder
+        self._stop = [False]
+
+    def request_stop(self) -> None:
+        """End the running :meth:`run` after its current tick (safe from a signal handler)."""
+        self._stop[0] = True
 
     def run(self, duration_s: float) -> RunResult:
         """Run ``duration_s`` of ticks from the device's and the scene's initial state."""
@@ -251,6 +264,12 @@ class HapticLoop:
         speeds = {name: [0.0] * n for name in self.names}
         faults: list[tuple[int, Fault]] = []
         pacer = Pacer(round(self.dt_s * 1e9), n, realtime=self.params.realtime)
+        recorder = self.recorder
+        if recorder is not None:
+            recorder.start({**cols, "counts": counts_col}, speeds, fault_col, contacts, faults, self._truth)
+        stop = self._stop
+        stop[0] = False
+        ticks = 0
 
         # locals for the hot loop
         estimators = self.estimators
@@ -281,6 +300,8 @@ class HapticLoop:
         try:
             pacer.start()
             for k in range(n):
+                if stop[0]:
+                    break
                 started = pacer.begin(k)
                 sample = device.read()[0]
                 # the device overwrites its sample in place: store it before writing
@@ -340,14 +361,20 @@ class HapticLoop:
                     step = 0.0
                 contacts.update(k, scene.contact_depth_rad, tau_scene, step, pc.alpha != 0.0)
                 tau_prev = tau
+                ticks = k + 1
+                if recorder is not None:
+                    recorder.tick(k)
                 overran = pacer.end(k, started)
         finally:
             if gc_was_enabled:
                 gc.enable()
-        contacts.finish(n)
-        return RunResult(scene=scene.name, params=self.params, ticks=n, dt_s=self.dt_s,
-                         columns={name: np.array(cols[name]) for name in names},
-                         counts=np.array(counts_col, dtype=np.int64), fault_code=np.array(fault_col, dtype=np.int8),
-                         speeds={name: np.array(v) / self._ratio for name, v in speeds.items()}, faults=faults,
-                         contacts=contacts, timing=timing_summary(pacer, n),
+            contacts.finish(ticks)
+            if recorder is not None:
+                recorder.finish(ticks)
+        return RunResult(scene=scene.name, params=self.params, ticks=ticks, dt_s=self.dt_s,
+                         columns={name: np.array(cols[name][:ticks]) for name in names},
+                         counts=np.array(counts_col[:ticks], dtype=np.int64),
+                         fault_code=np.array(fault_col[:ticks], dtype=np.int8),
+                         speeds={name: np.array(v[:ticks]) / self._ratio for name, v in speeds.items()},
+                         faults=faults, contacts=contacts, timing=timing_summary(pacer, ticks),
                          saturated_ticks=safety.saturated_ticks, has_truth=truth)

@@ -38,6 +38,10 @@ class Scenario:
     intent: Intent
     duration_s: float
 
+    def scene_mjcf(self) -> str:
+        """The scene's MJCF (its geometry)."""
+        return self.build(self.device.simulation.tick_s).mjcf()
+
 
 def _swing(low: float, high: float, frequency_Hz: float) -> Intent:
     """Intent going from ``low`` (at t = 0) to ``high`` and back, sinusoidally."""

@@ -1,0 +1,309 @@
+"""Recording a run to Rerun: signals on the tick and time timelines, raw samples, scene geometry
+with the device's pose, contact and fault events, the configuration as recording properties.
+
+The loop fills its preallocated columns; the recorder sends them to Rerun in blocks with
+``send_columns``, never one ``log`` call per tick per signal. A block is due every
+``flush_interval_s`` of ticks; it is sent one entity per tick over the following ticks (each
+``send_columns`` call costs about half a millisecond, which fits in the idle time of a real-time
+tick but not several of them), and the block ends with a flush of the file. So a process killed
+outright (SIGKILL) leaves a file that reads back up to its last completed block; a normal end,
+an exception, SIGINT and SIGTERM (through :meth:`HapticLoop.request_stop`) send everything and
+close the file with its footer.
+
+Entities (all on the ``tick`` sequence timeline and the ``time`` duration timeline):
+
+* ``signals/position``: handle angle from the encoder, and the true one (rad);
+* ``signals/speed``: the true handle speed and every estimator's (rad/s, at the handle);
+* ``signals/torque``: the scene's torque and the torque written (N m); ``signals/torque/contacts``:
+  a marker at each contact's onset;
+* ``signals/energy``: observed, true, and dissipated by the controller (J);
+* ``signals/passivity``: the controller's alpha (N m s/rad);
+* ``signals/contact``: the scene's contact depth (rad); ``signals/fault``: the fault code;
+* ``samples``: the raw sample per tick, ``t_s``, ``counts``, ``current_A``, ``voltage_V`` (for
+  offline re-estimation; counts are exact in float64 up to 2^53);
+* ``device/handle``: the handle's rotation (a transform every ``pose_every`` ticks), under it the
+  handle's geometry; ``scene``: the scene's static geometry;
+* ``events/contacts``: one row per contact at its onset tick, its statistics as values and a text
+  line; ``events/faults``: one row per fault onset.
+
+Properties: ``config`` (every device parameter, ``section.key``), ``run`` (scene, velocity source,
+estimators, passivity, tick, counts per rev, ratio, motor constants).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from estimation import checks
+from haptics.config import DeviceConfig
+from haptics.safety import Fault
+
+__all__ = ["APPLICATION_ID", "SIGNALS", "Recorder", "RecordingParams", "sidecar_path"]
+
+APPLICATION_ID = "haptics"
+
+#: Scalar entities and the loop columns they carry, in order (speeds are added per estimator).
+SIGNALS: dict[str, tuple[str, ...]] = {
+    "signals/position": ("angle_rad", "true_angle_rad"),
+    "signals/torque": ("tau_scene_Nm", "tau_Nm"),
+    "signals/energy": ("energy_obs_J", "energy_true_J", "pc_dissipated_J"),
+    "signals/passivity": ("alpha_Nms_rad",),
+    "signals/contact": ("contact_depth_rad",),
+    "samples": ("t_s", "counts", "current_A", "voltage_V"),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class RecordingParams:
+    """Where and how to record.
+
+    Attributes
+    ----------
+    path:
+        The ``.rrd`` file to write.
+    flush_interval_s:
+        Ticks per block, in seconds of run time (> 0). What a SIGKILL can lose.
+    pose_every:
+        Ticks between two device poses (integer >= 1).
+    spawn:
+        Also stream to a viewer (where a display exists).
+    """
+
+    path: Path
+    flush_interval_s: float = 0.5
+    pose_every: int = 10
+    spawn: bool = False
+
+    def __post_init__(self) -> None:
+        checks.positive("flush_interval_s", self.flush_interval_s)
+        checks.integer_at_least("pose_every", self.pose_every, 1)
+
+
+def sidecar_path(path: Path) -> Path:
+    """Where the size of a recording's last completed block is kept while it is written."""
+    return path.with_name(path.name + ".flushed")
+
+
+def _flatten(config: DeviceConfig) -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for section, params in dataclasses.asdict(config).items():
+        if params is None:
+            continue
+        for key, value in params.items():
+            flat[f"{section}.{key}"] = value if not (isinstance(value, float) and math.isinf(value)) else str(value)
+    return flat
+
+
+def _quat_xyzw(wxyz: np.ndarray) -> list[float]:
+    w, x, y, z = (float(v) for v in wxyz)
+    return [x, y, z, w]
+
+
+class Recorder:
+    """Sends one run's columns to a ``.rrd`` file (see the module docstring).
+
+    The loop calls :meth:`start` with its columns, :meth:`tick` after every tick and
+    :meth:`finish` at the end, whatever the end.
+    """
+
+    def __init__(self, params: RecordingParams, config: DeviceConfig, run_properties: dict[str, Any],
+                 model: mujoco.MjModel) -> None:
+        self.params = params
+        self.dt_s = config.simulation.tick_s
+        self._block = max(1, round(params.flush_interval_s / self.dt_s))
+        self._ratio = config.mechanism.transmission_ratio
+        self._model = model
+        rec = rr.RecordingStream(APPLICATION_ID)
+        rec.set_log_time_enabled(False)
+        if params.spawn:
+            # a viewer process on the default port, and the file beside it
+            rec.spawn(connect=False)
+            rec.set_sinks(rr.FileSink(str(params.path)), rr.GrpcSink())
+        else:
+            rec.save(str(params.path))
+        self.rec = rec
+        rec.send_property("config", rr.AnyValues(**_flatten(config)))
+        rec.send_property("run", rr.AnyValues(**run_properties))
+
+    # -- static content -----------------------------------------------------------------------
+
+    def _send_static(self, estimators: list[str], has_truth: bool) -> None:
+        rec = self.rec
+        names = {"signals/position": ["angle (encoder)", "angle (true)"],
+                 "signals/torque": ["scene", "written"],
+                 "signals/energy": ["observed", "true", "dissipated by controller"]}
+        for entity, series in names.items():
+            rec.log(entity, rr.SeriesLines(names=series), static=True)
+        rec.log("signals/speed", rr.SeriesLines(names=["true", *estimators]), static=True)
+        rec.log("signals/torque/contacts", rr.SeriesPoints(markers=["diamond"], marker_sizes=[6.0]), static=True)
+        self._send_geometry()
+        rec.send_blueprint(rrb.Blueprint(
+            rrb.Horizontal(
+                rrb.Vertical(
+                    rrb.TimeSeriesView(origin="signals/speed", name="speed (rad/s)"),
+                    rrb.TimeSeriesView(origin="signals/torque", name="torque (N m)"),
+                    rrb.TimeSeriesView(origin="signals/energy", name="energy (J)"),
+                    rrb.TimeSeriesView(origin="signals/position", name="angle (rad)"),
+                ),
+                rrb.Vertical(
+                    rrb.Spatial3DView(origin="/", contents=["device/**", "scene/**"], name="device"),
+                    rrb.TextLogView(origin="events", name="events"),
+                ),
+                column_shares=[3, 2],
+            ),
+            rrb.TimePanel(timeline="tick"),
+        ))
+
+    def _send_geometry(self) -> None:
+        """Boxes and cylinders of the model: the handle's under ``device/handle``, the rest static."""
+        m = self._model
+        handle = m.body("handle0").id
+        for g in range(m.ngeom):
+            geom = m.geom(g)
+            body = int(m.geom_bodyid[g])
+            on_handle = body == handle
+            entity = f"device/handle/{geom.name or g}" if on_handle else f"scene/{geom.name or g}"
+            pos = m.geom_pos[g].copy()
+            quat = m.geom_quat[g].copy()
+            if not on_handle:
+                # static bodies of the scene: compose the body's pose
+                bq = m.body_quat[body]
+                res = np.zeros(4)
+                mujoco.mju_mulQuat(res, bq, quat)
+                quat = res
+                rotated = np.zeros(3)
+                mujoco.mju_rotVecQuat(rotated, pos, bq)
+                pos = m.body_pos[body] + rotated
+            rgba = (np.clip(m.geom_rgba[g], 0, 1) * 255).astype(np.uint8)
+            size = m.geom_size[g]
+            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+                shape = rr.Boxes3D(half_sizes=[size.tolist()], centers=[pos.tolist()],
+                                   quaternions=[_quat_xyzw(quat)], colors=[rgba], fill_mode="solid")
+            elif m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER:
+                shape = rr.Cylinders3D(lengths=[2 * float(size[1])], radii=[float(size[0])], centers=[pos.tolist()],
+                                       quaternions=[_quat_xyzw(quat)], colors=[rgba], fill_mode="solid")
+            else:
+                continue
+            self.rec.log(entity, shape, static=True)
+
+    # -- the run ------------------------------------------------------------------------------
+
+    def start(self, columns: dict[str, list], speeds: dict[str, list], fault_code: list, contacts: Any,
+              faults: list[tuple[int, Fault]], has_truth: bool) -> None:
+        """Take the loop's preallocated columns (lists, filled tick by tick)."""
+        self._columns, self._speeds, self._fault_code = columns, speeds, fault_code
+        self._contacts, self._faults, self._truth = contacts, faults, has_truth
+        self._sent = 0  # ticks sent so far
+        self._pending: list[tuple[int, int, str]] = []  # (start, end, part) still to send
+        self._events_sent = 0
+        self._faults_sent = 0
+        self._send_static(list(speeds), has_truth)
+
+    def tick(self, k: int) -> None:
+        """After tick ``k``: start a block when one is due, send one part of a pending block."""
+        done = k + 1
+        if not self._pending and done - self._sent >= self._block:
+            self._queue(self._sent, done)
+            self._sent = done
+        if self._pending:
+            self._send_part(*self._pending.pop(0))
+
+    def finish(self, ticks: int) -> None:
+        """Send everything not yet sent, and close the file."""
+        while self._pending:
+            self._send_part(*self._pending.pop(0))
+        if ticks > self._sent:
+            self._queue(self._sent, ticks)
+            self._sent = ticks
+            while self._pending:
+                self._send_part(*self._pending.pop(0))
+        self.rec.flush()
+        self.rec.disconnect()
+        sidecar_path(self.params.path).unlink(missing_ok=True)
+
+    def _queue(self, a: int, b: int) -> None:
+        parts = [*SIGNALS, "signals/speed", "signals/fault", "device/handle", "events", "flush"]
+        self._pending.extend((a, b, part) for part in parts)
+
+    def _send_part(self, a: int, b: int, part: str) -> None:
+        rec = self.rec
+        ticks = np.arange(a, b)
+        index = [rr.TimeColumn("tick", sequence=ticks), rr.TimeColumn("time", duration=ticks * self.dt_s)]
+        cols = self._columns
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if part in SIGNALS:
+                names = [c for c in SIGNALS[part] if c in cols]
+                data = np.array([cols[c][a:b] for c in names], dtype=np.float64).T
+                rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
+            elif part == "signals/speed":
+                series = ([cols["true_speed_rad_s"][a:b]] if self._truth else []) + [
+                    [w / self._ratio for w in v[a:b]] for v in self._speeds.values()]
+                if not self._truth:
+                    series.insert(0, [math.nan] * (b - a))
+                rec.send_columns(part, indexes=index,
+                                 columns=rr.Scalars.columns(scalars=np.array(series, dtype=np.float64).T))
+            elif part == "signals/fault":
+                rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(
+                    scalars=np.array(self._fault_code[a:b], dtype=np.float64)))
+            elif part == "device/handle":
+                sel = ticks[(ticks % self.params.pose_every) == 0]
+                if sel.size:
+                    angle = np.array(cols["angle_rad"])[sel]
+                    q = np.stack([0 * angle, 0 * angle, np.sin(angle / 2), np.cos(angle / 2)], axis=1)
+                    rec.send_columns(part, indexes=[rr.TimeColumn("tick", sequence=sel),
+                                                    rr.TimeColumn("time", duration=sel * self.dt_s)],
+                                     columns=rr.Transform3D.columns(quaternion=q))
+            elif part == "events":
+                self._send_events()
+            else:
+                rec.flush()
+                self._mark_flushed(b)
+
+    def _mark_flushed(self, ticks: int) -> None:
+        path = self.params.path
+        sidecar = sidecar_path(path)
+        temporary = sidecar.with_name(sidecar.name + ".tmp")
+        temporary.write_text(f"{os.path.getsize(path)} {ticks}\n")
+        os.replace(temporary, sidecar)
+
+    def _send_events(self) -> None:
+        rec = self.rec
+        events = self._contacts.events
+        for event in events[self._events_sent:]:
+            stats = self._contact_errors(event.onset_tick, event.release_tick or event.onset_tick)
+            rec.set_time("tick", sequence=event.onset_tick)
+            rec.set_time("time", duration=event.onset_tick * self.dt_s)
+            values = {k: (-1 if v is None else v) for k, v in event.to_json().items()}
+            values.update({f"error_rms.{name}": err for name, err in stats.items()})
+            text = (f"contact {event.index}: tick {event.onset_tick}, {event.duration_s:.3f} s, "
+                    f"peak {event.peak_torque_Nm * 1e3:.2f} mN m, depth {event.max_depth_rad * 1e3:.2f} mrad")
+            rec.log("events/contacts", rr.AnyValues(**values), rr.TextLog(text, level="INFO"))
+            rec.log("signals/torque/contacts", rr.Scalars(event.peak_torque_Nm))
+        self._events_sent = len(events)
+        for tick, fault in self._faults[self._faults_sent:]:
+            rec.set_time("tick", sequence=tick)
+            rec.set_time("time", duration=tick * self.dt_s)
+            rec.log("events/faults", rr.AnyValues(tick=tick, kind=fault.label),
+                    rr.TextLog(f"fault: {fault.label} at tick {tick}", level="WARN"))
+        self._faults_sent = len(self._faults)
+        rec.reset_time()
+
+    def _contact_errors(self, onset: int, release: int) -> dict[str, float]:
+        """rms error of each estimator's handle speed against the truth during the contact."""
+        if not self._truth or release <= onset:
+            return {}
+        truth = np.array(self._columns["true_speed_rad_s"][onset:release])
+        return {name: float(np.sqrt(np.mean((np.array(v[onset:release]) / self._ratio - truth) ** 2)))
+                for name, v in self._speeds.items()}

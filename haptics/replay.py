@@ -1,0 +1,222 @@
+"""Reading a recording back: its properties, signals, raw samples and contact events, and
+re-estimating the run offline with any registered estimator.
+
+A file that is not a Rerun recording, is corrupt or truncated, or was not written by
+``haptics run --record`` raises :class:`ReplayError`, whose message is one line.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from estimation import EstimatorSetup, SampleBlock, make_estimator
+from estimation.errors import HapticsError
+from haptics.recording import APPLICATION_ID, sidecar_path
+
+__all__ = ["Recording", "ReplayError", "format_events", "read_recording", "reestimate"]
+
+
+class ReplayError(HapticsError):
+    """A recording that cannot be replayed; the message says why, in one line."""
+
+
+@dataclass
+class Recording:
+    """A recording read back: ``signals[entity]`` is ``(ticks, values)`` with one row per tick."""
+
+    path: Path
+    config: dict[str, Any]
+    run: dict[str, Any]
+    signals: dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]]
+    events: list[dict[str, Any]]
+    faults: list[dict[str, Any]]
+    salvaged: bool = False
+
+    @property
+    def estimators(self) -> list[str]:
+        """The estimators that ran live, the source first."""
+        return self.run["estimators"].split(",")
+
+    @property
+    def ticks(self) -> int:
+        return int(self.signals["samples"][0].shape[0])
+
+    def estimator_setup(self) -> EstimatorSetup:
+        c = self.config
+        return EstimatorSetup(dt_s=c["simulation.tick_s"], counts_per_rev=int(c["encoder.counts_per_rev"]),
+                              resistance_ohm=c["motor.resistance_ohm"], inductance_H=c["motor.inductance_H"],
+                              torque_constant_NmA=c["motor.torque_constant_NmA"])
+
+    def samples(self) -> SampleBlock:
+        """The raw samples, for offline estimation."""
+        values = self.signals["samples"][1]
+        return SampleBlock(t_s=values[:, 0].copy(), counts=values[:, 1].astype(np.int64),
+                           current_A=values[:, 2].copy(), voltage_V=values[:, 3].copy())
+
+    def speed(self, name: str) -> NDArray[np.float64]:
+        """A recorded handle speed: ``"true"`` or an estimator that ran live."""
+        column = 0 if name == "true" else 1 + self.estimators.index(name)
+        return self.signals["signals/speed"][1][:, column]
+
+
+def _python(value: Any) -> Any:
+    """A recorded value: AnyValues are stored as one-element batches."""
+    if isinstance(value, list) and len(value) == 1:
+        value = value[0]
+    return value.item() if hasattr(value, "item") else value
+
+
+def _one_row(batch: Any) -> dict[str, Any]:
+    return {name: _python(batch.column(name)[0].as_py()) for name in batch.schema.names
+            if not name.startswith("rerun.") and name not in ("tick", "time")}
+
+
+def read_recording(path: str | Path) -> Recording:
+    """Read a ``haptics run --record`` file (see the module docstring).
+
+    A file whose last block was torn by a kill while it was being written is read up to its
+    last completed block, as its sidecar ``FILE.rrd.flushed`` names it; :attr:`Recording.salvaged`
+    then says so.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ReplayError(f"{path}: no such file")
+    try:
+        return _read(path, path)
+    except ReplayError:
+        safe = _flushed_size(path)
+        if safe is None:
+            raise
+    with tempfile.TemporaryDirectory() as folder:
+        prefix = Path(folder) / path.name
+        with path.open("rb") as src:
+            prefix.write_bytes(src.read(safe))
+        recording = _read(prefix, path)
+    recording.path = path
+    recording.salvaged = True
+    return recording
+
+
+def _flushed_size(path: Path) -> int | None:
+    try:
+        size = int(sidecar_path(path).read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return None
+    return size if 0 < size <= path.stat().st_size else None
+
+
+def _read(path: Path, shown: Path) -> Recording:
+    from rerun.chunk import RrdReader
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            reader = RrdReader(path)
+            stores = reader.recordings()
+        except Exception as error:  # the reader's errors are RuntimeError, their text one line
+            raise ReplayError(f"{shown}: not a readable Rerun recording ({_first_line(error)})") from None
+        if not any(s.application_id == APPLICATION_ID for s in stores):
+            found = ", ".join(sorted({s.application_id for s in stores})) or "none"
+            raise ReplayError(f"{shown}: not a haptics recording (application {found})")
+        parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+        config: dict[str, Any] = {}
+        run: dict[str, Any] = {}
+        events: list[dict[str, Any]] = []
+        faults: list[dict[str, Any]] = []
+        try:
+            for chunk in reader.stream():
+                entity = chunk.entity_path.lstrip("/")
+                batch = chunk.to_record_batch()
+                if entity == "__properties/config":
+                    config.update(_one_row(batch))
+                elif entity == "__properties/run":
+                    run.update(_one_row(batch))
+                elif entity in ("events/contacts", "events/faults"):
+                    rows = batch.to_pylist()
+                    target = events if entity == "events/contacts" else faults
+                    target.extend({k: _python(v) for k, v in row.items()
+                                   if not k.startswith("rerun.") and k not in ("tick", "time", "TextLog:text",
+                                                                              "TextLog:level")} for row in rows)
+                elif "Scalars:scalars" in batch.schema.names and "tick" in batch.schema.names:
+                    ticks = batch.column("tick").to_numpy()
+                    values = batch.column("Scalars:scalars")
+                    width = len(values[0].as_py()) if len(values) else 0
+                    parts.setdefault(entity, []).append(
+                        (ticks, values.flatten().to_numpy(zero_copy_only=False).reshape(-1, width)))
+        except Exception as error:
+            raise ReplayError(f"{shown}: corrupt, or not a haptics run recording ({_first_line(error)})") from None
+    if "simulation.tick_s" not in config or "estimators" not in run or "samples" not in parts:
+        raise ReplayError(f"{shown}: not a haptics run recording (no configuration or samples in it)")
+    signals = {}
+    for entity, pieces in parts.items():
+        ticks = np.concatenate([t for t, _ in pieces])
+        order = np.argsort(ticks, kind="stable")
+        signals[entity] = (ticks[order], np.concatenate([v for _, v in pieces])[order])
+    events.sort(key=lambda e: e["index"])
+    return Recording(shown, config, run, signals, events, faults)
+
+
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip().splitlines()
+    return text[0] if text else type(error).__name__
+
+
+def reestimate(recording: Recording, name: str) -> dict[str, Any]:
+    """Run estimator ``name`` offline on the recorded samples; its error per contact event.
+
+    Returns the estimator's rms error against the recorded true speed during each contact,
+    beside the encoder difference's (run offline too), and, when ``name`` ran live, the largest
+    difference between its live and offline estimates (0: the loop's live estimate is exact).
+    """
+    setup = recording.estimator_setup()
+    ratio = recording.config["mechanism.transmission_ratio"]
+    block = recording.samples()
+    offline = make_estimator(name, setup).estimate(block) / ratio
+    encoder = make_estimator("encoder", setup).estimate(block) / ratio
+    truth = recording.speed("true")
+    per_event = []
+    for event in recording.events:
+        a = event["onset_tick"]
+        b = event["release_tick"] if event["release_tick"] >= 0 else recording.ticks
+        window = slice(a, max(b, a + 1))
+        per_event.append({
+            "index": event["index"],
+            "rms_error_rad_s": float(np.sqrt(np.nanmean((offline[window] - truth[window]) ** 2))),
+            "encoder_rms_error_rad_s": float(np.sqrt(np.nanmean((encoder[window] - truth[window]) ** 2))),
+        })
+    result: dict[str, Any] = {"estimator": name, "events": per_event}
+    if name in recording.estimators:
+        result["max_abs_difference_from_live_rad_s"] = float(np.abs(offline - recording.speed(name)).max())
+    return result
+
+
+def format_events(recording: Recording, offline: dict[str, Any] | None = None) -> str:
+    """The contact events as a table, with an offline re-estimation's errors if given."""
+    run = recording.run
+    lines = [f"{recording.path}: {run['scene']}, {recording.ticks} ticks, velocity {run['velocity']}, "
+             f"{len(recording.events)} contact events, {len(recording.faults)} faults"]
+    head = f"{'event':>5} {'onset tick':>10} {'time s':>7} {'dur s':>6} {'peak mN m':>9} {'depth mrad':>10} " \
+           f"{'in mJ':>7} {'out mJ':>7} {'pc ticks':>8}  rms error of {run['velocity']} rad/s"
+    lines.append(head)
+    dt = recording.config["simulation.tick_s"]
+    for e in recording.events:
+        err = e.get(f"error_rms.{run['velocity']}")
+        lines.append(f"{e['index']:>5} {e['onset_tick']:>10} {e['onset_tick'] * dt:>7.3f} {e['duration_s']:>6.3f} "
+                     f"{e['peak_torque_Nm'] * 1e3:>9.2f} {e['max_depth_rad'] * 1e3:>10.2f} "
+                     f"{e['energy_in_J'] * 1e3:>7.3f} {e['energy_out_J'] * 1e3:>7.3f} {e['pc_active_ticks']:>8}  "
+                     f"{'' if err is None else format(err, '.3f')}")
+    if offline is not None:
+        lines.append(f"offline {offline['estimator']}: rms error per event (rad/s), encoder difference beside it")
+        for row in offline["events"]:
+            lines.append(f"{row['index']:>5} {row['rms_error_rad_s']:>10.3f} {row['encoder_rms_error_rad_s']:>10.3f}")
+        if "max_abs_difference_from_live_rad_s" in offline:
+            lines.append(f"largest difference from the live estimate: "
+                         f"{offline['max_abs_difference_from_live_rad_s']:.3g} rad/s")
+    return "\n".join(lines)
