@@ -181,7 +181,9 @@ def test_too_many_overruns_is_a_fault():
     kinds = [f for _, f in r.faults]
     assert Fault.OVERRUNS in kinds
     first = next(t for t, f in r.faults if f is Fault.OVERRUNS)
-    assert 120 <= first <= 123  # the 21st overrun in a second, seen on the tick after it
+    # the 21st overrun in a second, seen on the tick after it: tick 121 when the stalls are the only
+    # overruns; a loaded machine may add a few of its own, but not 20 before the stalls begin
+    assert 100 < first <= 121
     assert device.commands[first] == [0.0]
 
 
