@@ -105,11 +105,12 @@ class SpeedRamp(Intent):
 
 @dataclass(frozen=True)
 class Sinusoid(Intent):
-    """``angle = amplitude sin(2 pi f t + phase)``."""
+    """``angle = offset + amplitude sin(2 pi f t + phase)``."""
 
     amplitude_rad: float
     frequency_Hz: float
     phase_rad: float = 0.0
+    offset_rad: float = 0.0
 
     def __post_init__(self) -> None:
         checks.positive("frequency_Hz", self.frequency_Hz)
@@ -117,7 +118,7 @@ class Sinusoid(Intent):
     def __call__(self, t: float) -> tuple[float, float, float]:
         w = 2.0 * math.pi * self.frequency_Hz
         x = w * t + self.phase_rad
-        return self.amplitude_rad * math.sin(x), self.amplitude_rad * w * math.cos(x), 0.0
+        return self.offset_rad + self.amplitude_rad * math.sin(x), self.amplitude_rad * w * math.cos(x), 0.0
 
 
 @dataclass(frozen=True)

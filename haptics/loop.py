@@ -29,7 +29,7 @@ from __future__ import annotations
 import gc
 import math
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,9 +41,11 @@ from haptics.contacts import ContactTracker
 from haptics.driver import DriveMode
 from haptics.pacing import Pacer, timing_summary
 from haptics.passivity import PassivityController, PassivityParams
-from haptics.recording import Recorder
 from haptics.safety import Fault, SafetyParams, SafetySupervisor
 from scenes import Scene
+
+if TYPE_CHECKING:  # the recorder brings in rerun, which a run without recording need not import
+    from haptics.recording import Recorder
 
 __all__ = ["Device", "HapticLoop", "LoopParams", "RunResult"]
 
@@ -266,7 +268,7 @@ class HapticLoop:
         pacer = Pacer(round(self.dt_s * 1e9), n, realtime=self.params.realtime)
         recorder = self.recorder
         if recorder is not None:
-            recorder.start({**cols, "counts": counts_col}, speeds, fault_col, contacts, faults, self._truth)
+            recorder.start({**cols, "counts": counts_col, "fault": fault_col}, speeds, contacts, faults, self._truth)
         stop = self._stop
         stop[0] = False
         ticks = 0
@@ -296,6 +298,7 @@ class HapticLoop:
 
         gc_was_enabled = gc.isenabled()
         gc.collect()
+        gc.freeze()  # what exists now is never scanned again: later collections stay short
         gc.disable()
         try:
             pacer.start()
@@ -366,6 +369,7 @@ class HapticLoop:
                     recorder.tick(k)
                 overran = pacer.end(k, started)
         finally:
+            gc.unfreeze()
             if gc_was_enabled:
                 gc.enable()
             contacts.finish(ticks)

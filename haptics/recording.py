@@ -17,8 +17,8 @@ Entities (all on the ``tick`` sequence timeline and the ``time`` duration timeli
 * ``signals/torque``: the scene's torque and the torque written (N m); ``signals/torque/contacts``:
   a marker at each contact's onset;
 * ``signals/energy``: observed, true, and dissipated by the controller (J);
-* ``signals/passivity``: the controller's alpha (N m s/rad);
-* ``signals/contact``: the scene's contact depth (rad); ``signals/fault``: the fault code;
+* ``signals/state``: the controller's alpha (N m s/rad), the scene's contact depth (rad) and the
+  fault code (0 for none, see :class:`haptics.safety.Fault`);
 * ``samples``: the raw sample per tick, ``t_s``, ``counts``, ``current_A``, ``voltage_V`` (for
   offline re-estimation; counts are exact in float64 up to 2^53);
 * ``device/handle``: the handle's rotation (a transform every ``pose_every`` ticks), under it the
@@ -58,8 +58,7 @@ SIGNALS: dict[str, tuple[str, ...]] = {
     "signals/position": ("angle_rad", "true_angle_rad"),
     "signals/torque": ("tau_scene_Nm", "tau_Nm"),
     "signals/energy": ("energy_obs_J", "energy_true_J", "pc_dissipated_J"),
-    "signals/passivity": ("alpha_Nms_rad",),
-    "signals/contact": ("contact_depth_rad",),
+    "signals/state": ("alpha_Nms_rad", "contact_depth_rad", "fault"),
     "samples": ("t_s", "counts", "current_A", "voltage_V"),
 }
 
@@ -73,7 +72,9 @@ class RecordingParams:
     path:
         The ``.rrd`` file to write.
     flush_interval_s:
-        Ticks per block, in seconds of run time (> 0). What a SIGKILL can lose.
+        Ticks per block, in seconds of run time (> 0): what a SIGKILL can lose. Each block costs
+        eight ``send_columns`` calls of about 0.6 ms, whatever its length: at 1 s that is about
+        5 us per tick, at 0.1 s ten times more.
     pose_every:
         Ticks between two device poses (integer >= 1).
     spawn:
@@ -81,7 +82,7 @@ class RecordingParams:
     """
 
     path: Path
-    flush_interval_s: float = 0.5
+    flush_interval_s: float = 1.0
     pose_every: int = 10
     spawn: bool = False
 
@@ -142,7 +143,8 @@ class Recorder:
         rec = self.rec
         names = {"signals/position": ["angle (encoder)", "angle (true)"],
                  "signals/torque": ["scene", "written"],
-                 "signals/energy": ["observed", "true", "dissipated by controller"]}
+                 "signals/energy": ["observed", "true", "dissipated by controller"],
+                 "signals/state": ["passivity alpha", "contact depth", "fault code"]}
         for entity, series in names.items():
             rec.log(entity, rr.SeriesLines(names=series), static=True)
         rec.log("signals/speed", rr.SeriesLines(names=["true", *estimators]), static=True)
@@ -155,6 +157,7 @@ class Recorder:
                     rrb.TimeSeriesView(origin="signals/torque", name="torque (N m)"),
                     rrb.TimeSeriesView(origin="signals/energy", name="energy (J)"),
                     rrb.TimeSeriesView(origin="signals/position", name="angle (rad)"),
+                    rrb.TimeSeriesView(origin="signals/state", name="passivity, contact, faults"),
                 ),
                 rrb.Vertical(
                     rrb.Spatial3DView(origin="/", contents=["device/**", "scene/**"], name="device"),
@@ -199,10 +202,10 @@ class Recorder:
 
     # -- the run ------------------------------------------------------------------------------
 
-    def start(self, columns: dict[str, list], speeds: dict[str, list], fault_code: list, contacts: Any,
+    def start(self, columns: dict[str, list], speeds: dict[str, list], contacts: Any,
               faults: list[tuple[int, Fault]], has_truth: bool) -> None:
         """Take the loop's preallocated columns (lists, filled tick by tick)."""
-        self._columns, self._speeds, self._fault_code = columns, speeds, fault_code
+        self._columns, self._speeds = columns, speeds
         self._contacts, self._faults, self._truth = contacts, faults, has_truth
         self._sent = 0  # ticks sent so far
         self._pending: list[tuple[int, int, str]] = []  # (start, end, part) still to send
@@ -233,7 +236,7 @@ class Recorder:
         sidecar_path(self.params.path).unlink(missing_ok=True)
 
     def _queue(self, a: int, b: int) -> None:
-        parts = [*SIGNALS, "signals/speed", "signals/fault", "device/handle", "events", "flush"]
+        parts = [*SIGNALS, "signals/speed", "device/handle", "events", "flush"]
         self._pending.extend((a, b, part) for part in parts)
 
     def _send_part(self, a: int, b: int, part: str) -> None:
@@ -254,9 +257,6 @@ class Recorder:
                     series.insert(0, [math.nan] * (b - a))
                 rec.send_columns(part, indexes=index,
                                  columns=rr.Scalars.columns(scalars=np.array(series, dtype=np.float64).T))
-            elif part == "signals/fault":
-                rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(
-                    scalars=np.array(self._fault_code[a:b], dtype=np.float64)))
             elif part == "device/handle":
                 sel = ticks[(ticks % self.params.pose_every) == 0]
                 if sel.size:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from estimation import checks
 from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
-from haptics.hand import AngleStep, HandParams, Intent, Sinusoid, Still
+from haptics.hand import AngleStep, HandParams, Intent, Sinusoid
 from haptics.mechanism import MechanismParams
 from scenes import Damper, DamperParams, Scene, SteerByWire, VehicleParams, Wall
 
@@ -45,7 +45,7 @@ class Scenario:
 
 def _swing(low: float, high: float, frequency_Hz: float) -> Intent:
     """Intent going from ``low`` (at t = 0) to ``high`` and back, sinusoidally."""
-    return Still(0.5 * (low + high)) + Sinusoid(0.5 * (high - low), frequency_Hz, phase_rad=-0.5 * math.pi)
+    return Sinusoid(0.5 * (high - low), frequency_Hz, phase_rad=-0.5 * math.pi, offset_rad=0.5 * (low + high))
 
 
 HAND = HandParams()

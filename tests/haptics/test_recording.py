@@ -22,7 +22,7 @@ from haptics.replay import ReplayError, read_recording, reestimate
 from haptics.scenarios import scenario
 
 
-def record(path: Path, duration: float = 4.0, flush_interval_s: float = 0.5):
+def record(path: Path, duration: float = 4.0, flush_interval_s: float = 1.0):
     sc = scenario("wall")
     cfg = sc.device
     device = SimulatedDevice(cfg, rng=np.random.default_rng(0), intent=sc.intent, scene_mjcf=sc.scene_mjcf())
@@ -54,7 +54,7 @@ def rows_per_entity(path: Path) -> dict[str, int]:
 def test_every_signal_has_one_row_per_tick(recorded):
     path, result = recorded
     rows = rows_per_entity(path)
-    for entity in [*SIGNALS, "signals/speed", "signals/fault"]:
+    for entity in [*SIGNALS, "signals/speed"]:
         assert rows[f"/{entity}"] == result.ticks == 4000
     assert rows["/device/handle"] == 4000 // 10  # the pose, decimated to every 10 ticks
     assert rows["/events/contacts"] == len(result.contacts.events) == 2
@@ -118,7 +118,7 @@ def start_recording(path: Path) -> subprocess.Popen:
 def test_sigkill_leaves_a_recording_readable_up_to_its_last_block(tmp_path):
     path = tmp_path / "killed.rrd"
     proc = start_recording(path)
-    time.sleep(2.0)  # about 2000 ticks at 1 kHz: at least three 0.5 s blocks are complete
+    time.sleep(2.0)  # about 2000 ticks at 1 kHz: at least one 1 s block is complete
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     flushed_ticks = int(sidecar_path(path).read_text().split()[1])

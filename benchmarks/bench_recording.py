@@ -1,0 +1,92 @@
+"""Cost of recording a run to Rerun, as a ratio to the same run unrecorded, and its size.
+
+What it measures
+----------------
+The ``wall`` scenario (default device, velocity ``current``, every other estimator in shadow,
+passivity on) runs lockstep for ``--duration`` seconds, alternately with a recorder writing
+``.rrd`` files into a temporary folder and without, from the same seed. Reported: the median
+per-tick time of each (whole ``loop.run`` calls, recorder set-up and closing included), the
+median per-trial ratio (goal: at most 1.1x), and the file's bytes per recorded tick.
+
+How
+---
+Interleaved trials (recorded, unrecorded, recorded, ...), medians; the loop runs with the
+garbage collector off, as it always does. Run from the repository root:
+
+    .venv/bin/python benchmarks/bench_recording.py [--trials N] [--duration S] [--flush S] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from haptics.device import SimulatedDevice
+from haptics.loop import HapticLoop, LoopParams
+from haptics.recording import Recorder, RecordingParams
+from haptics.scenarios import scenario
+
+
+def one_run(folder: Path | None, duration: float, flush_s: float, index: int) -> tuple[int, int, int]:
+    """(ns, ticks, bytes) of one run, recorded into ``folder`` or not."""
+    sc = scenario("wall")
+    cfg = sc.device
+    device = SimulatedDevice(cfg, rng=np.random.default_rng(0), intent=sc.intent, scene_mjcf=sc.scene_mjcf())
+    scene = sc.build(cfg.simulation.tick_s)
+    scene.place(device.model)
+    params = LoopParams()
+    path = None if folder is None else folder / f"run{index}.rrd"
+    started = time.perf_counter_ns()
+    recorder = None
+    if path is not None:
+        recorder = Recorder(RecordingParams(path=path, flush_interval_s=flush_s), cfg,
+                            {"scene": "wall", "seed": 0, **params.describe()}, device.model)
+    result = HapticLoop(device, cfg, scene, params, recorder=recorder).run(duration)
+    elapsed = time.perf_counter_ns() - started
+    size = path.stat().st_size if path is not None else 0
+    return elapsed, result.ticks, size
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=4)
+    parser.add_argument("--duration", type=float, default=16.0)
+    parser.add_argument("--flush", type=float, default=1.0, help="flush interval, s (default 1.0)")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    on, off, ratios, sizes = [], [], [], []
+    with tempfile.TemporaryDirectory() as folder:
+        one_run(Path(folder), 0.5, args.flush, -1)  # warm up imports and caches
+        for trial in range(args.trials):
+            ns_on, ticks, size = one_run(Path(folder), args.duration, args.flush, trial)
+            ns_off, _, _ = one_run(None, args.duration, args.flush, trial)
+            on.append(ns_on / ticks / 1e3)
+            off.append(ns_off / ticks / 1e3)
+            ratios.append(ns_on / ns_off)
+            sizes.append(size / ticks)
+    summary = {
+        "duration_s": args.duration, "flush_interval_s": args.flush, "trials": args.trials,
+        "us_per_tick_recorded": round(statistics.median(on), 2),
+        "us_per_tick_unrecorded": round(statistics.median(off), 2),
+        "ratio": round(statistics.median(ratios), 3),
+        "bytes_per_tick": round(statistics.median(sizes), 1),
+    }
+    if args.json:
+        print(json.dumps(summary))
+        return
+    print(f"recording overhead, wall scenario, {args.duration:g} s lockstep runs, flush every {args.flush:g} s; "
+          f"medians over {args.trials} interleaved trials")
+    print(f"  recorded    {summary['us_per_tick_recorded']:8.2f} us/tick")
+    print(f"  unrecorded  {summary['us_per_tick_unrecorded']:8.2f} us/tick")
+    print(f"  ratio       {summary['ratio']:8.3f}   (goal <= 1.1: {'met' if summary['ratio'] <= 1.1 else 'NOT met'})")
+    print(f"  file size   {summary['bytes_per_tick']:8.1f} bytes per recorded tick")
+
+
+if __name__ == "__main__":
+    main()
