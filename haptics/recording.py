@@ -251,17 +251,21 @@ class Recorder:
                 data = np.array([cols[c][a:b] for c in names], dtype=np.float64).T
                 rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
             elif part == "signals/speed":
-                series = ([cols["true_speed_rad_s"][a:b]] if self._truth else []) + [
-                    [w / self._ratio for w in v[a:b]] for v in self._speeds.values()]
-                if not self._truth:
-                    series.insert(0, [math.nan] * (b - a))
-                rec.send_columns(part, indexes=index,
-                                 columns=rr.Scalars.columns(scalars=np.array(series, dtype=np.float64).T))
+                truth = cols["true_speed_rad_s"][a:b] if self._truth else [math.nan] * (b - a)
+                data = np.empty((b - a, 1 + len(self._speeds)))
+                data[:, 0] = truth
+                for j, v in enumerate(self._speeds.values(), start=1):
+                    data[:, j] = v[a:b]
+                data[:, 1:] /= self._ratio
+                rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
             elif part == "device/handle":
-                sel = ticks[(ticks % self.params.pose_every) == 0]
+                first = -(-a // self.params.pose_every) * self.params.pose_every
+                sel = np.arange(first, b, self.params.pose_every)
                 if sel.size:
-                    angle = np.array(cols["angle_rad"])[sel]
-                    q = np.stack([0 * angle, 0 * angle, np.sin(angle / 2), np.cos(angle / 2)], axis=1)
+                    angle = np.array(cols["angle_rad"][first:b:self.params.pose_every])
+                    q = np.zeros((sel.size, 4))
+                    q[:, 2] = np.sin(0.5 * angle)
+                    q[:, 3] = np.cos(0.5 * angle)
                     rec.send_columns(part, indexes=[rr.TimeColumn("tick", sequence=sel),
                                                     rr.TimeColumn("time", duration=sel * self.dt_s)],
                                      columns=rr.Transform3D.columns(quaternion=q))
@@ -281,6 +285,8 @@ class Recorder:
     def _send_events(self) -> None:
         rec = self.rec
         events = self._contacts.events
+        if len(events) == self._events_sent and len(self._faults) == self._faults_sent:
+            return
         for event in events[self._events_sent:]:
             stats = self._contact_errors(event.onset_tick, event.release_tick or event.onset_tick)
             rec.set_time("tick", sequence=event.onset_tick)
