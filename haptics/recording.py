@@ -73,7 +73,7 @@ class RecordingParams:
         The ``.rrd`` file to write.
     flush_interval_s:
         Ticks per block, in seconds of run time (> 0): what a SIGKILL can lose. Each block costs
-        eight ``send_columns`` calls of about 0.6 ms, whatever its length: at 1 s that is about
+        seven ``send_columns`` calls of about 0.6 ms, whatever its length: at 1 s that is about
         5 us per tick, at 0.1 s ten times more.
     pose_every:
         Ticks between two device poses (integer >= 1).
