@@ -218,10 +218,11 @@ def _replay(args: argparse.Namespace) -> int:
             print(f"no display here: open {args.file} in the Rerun viewer (rerun {args.file}) "
                   f"and go to tick {tick} on the tick timeline")
             return 0
-        import rerun as rr
+        import subprocess
 
-        rr.spawn(connect=False)
-        print(f"viewer started: open {args.file} there and go to tick {tick} on the tick timeline")
+        subprocess.Popen([sys.executable, "-m", "rerun", str(args.file)], start_new_session=True)
+        print(f"viewer opened on {args.file}: event {args.event} starts at tick {tick} on the tick timeline "
+              f"(its text line is in the events log)")
         return 0
     offline = reestimate(recording, args.estimator) if args.estimator else None
     if args.json:
