@@ -47,8 +47,6 @@ import argparse
 import dataclasses
 import gc
 import json
-import os
-import platform
 import statistics
 import sys
 import time
@@ -57,6 +55,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from _common import environment, format_table, iqr
 
 from haptics import DeviceConfig, DriverParams, HandParams, SimulatedDevice, SpeedHold
 
@@ -160,7 +159,6 @@ def run(trials: int, ticks: int, seed: int = 0, warmup: int = 2) -> dict[str, An
 
     results = {}
     for case in cases:
-        q = statistics.quantiles(case.ratio, n=4)
         results[case.name] = {
             "command": case.command[0],
             "substeps": case.substeps,
@@ -171,7 +169,7 @@ def run(trials: int, ticks: int, seed: int = 0, warmup: int = 2) -> dict[str, An
             "extra_us_per_tick": statistics.median(d - f for d, f in zip(case.device_us, case.floor_us,
                                                                           strict=True)),
             "ratio": statistics.median(case.ratio),
-            "ratio_iqr": [q[0], q[2]],
+            "ratio_iqr": iqr(case.ratio),
             "goal_met": statistics.median(case.ratio) <= GOAL_RATIO,
         }
     return {
@@ -183,29 +181,12 @@ def run(trials: int, ticks: int, seed: int = 0, warmup: int = 2) -> dict[str, An
         "goal": f"device tick <= {GOAL_RATIO}x the floor's",
         "goal_met": all(r["goal_met"] for r in results.values()),
         "cases": results,
-        "environment": _environment(),
+        "environment": environment(),
     }
 
 
-def _environment() -> dict[str, Any]:
-    return {
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "mujoco": mujoco.__version__,
-        "machine": platform.machine(),
-        "cpus": os.cpu_count(),
-    }
 
 
-def format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """A plain-text table, first column left-aligned and the others right-aligned."""
-    widths = [max(len(r[c]) for r in [header, *rows]) for c in range(len(header))]
-
-    def line(cells: Sequence[str]) -> str:
-        return "  ".join(cell.ljust(w) if c == 0 else cell.rjust(w)
-                         for c, (cell, w) in enumerate(zip(cells, widths, strict=True))).rstrip()
-
-    return "\n".join([line(header), "  ".join("-" * w for w in widths), *(line(r) for r in rows)])
 
 
 def report(result: dict[str, Any]) -> str:

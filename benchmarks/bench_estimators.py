@@ -40,8 +40,6 @@ from __future__ import annotations
 import argparse
 import gc
 import json
-import os
-import platform
 import statistics
 import sys
 import time
@@ -50,6 +48,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+from _common import environment, format_table, iqr
 
 from estimation import REGISTRY, EstimatorSetup, Sample, make_estimator
 
@@ -130,7 +129,7 @@ def run(trials: int, n_samples: int, seed: int = 0, warmup: int = 5) -> dict[str
             "update_ns": statistics.median(est_ns[name]),
             "bare_ns": statistics.median(floor_ns[name]),
             "ratio_to_bare": statistics.median(ratio[name]),
-            "ratio_to_bare_iqr": _iqr(ratio[name]),
+            "ratio_to_bare_iqr": iqr(ratio[name]),
             f"ratio_to_{REFERENCE}": statistics.median(vs_ref[name]) if vs_ref[name] else None,
         }
     worst = max((r[f"ratio_to_{REFERENCE}"] or 0.0) for r in results.values())
@@ -145,36 +144,10 @@ def run(trials: int, n_samples: int, seed: int = 0, warmup: int = 5) -> dict[str
         "worst_ratio_to_reference": worst,
         "goal_met": worst <= GOAL_VS_REFERENCE,
         "estimators": results,
-        "environment": _environment(),
+        "environment": environment(),
     }
 
 
-def _iqr(values: Sequence[float]) -> list[float]:
-    q = statistics.quantiles(values, n=4)
-    return [q[0], q[2]]
-
-
-def _environment() -> dict[str, Any]:
-    import mujoco
-
-    return {
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "mujoco": mujoco.__version__,
-        "machine": platform.machine(),
-        "cpus": os.cpu_count(),
-    }
-
-
-def format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """A plain-text table, first column left-aligned and the others right-aligned."""
-    widths = [max(len(r[c]) for r in [header, *rows]) for c in range(len(header))]
-
-    def line(cells: Sequence[str]) -> str:
-        return "  ".join(cell.ljust(w) if c == 0 else cell.rjust(w)
-                         for c, (cell, w) in enumerate(zip(cells, widths, strict=True))).rstrip()
-
-    return "\n".join([line(header), "  ".join("-" * w for w in widths), *(line(r) for r in rows)])
 
 
 def report(result: dict[str, Any]) -> str:

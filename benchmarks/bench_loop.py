@@ -75,8 +75,6 @@ import argparse
 import dataclasses
 import gc
 import json
-import os
-import platform
 import statistics
 import sys
 import time
@@ -85,6 +83,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from _common import environment, format_table, iqr
 
 from haptics.device import SimulatedDevice
 from haptics.loop import HapticLoop, LoopParams
@@ -103,10 +102,8 @@ REALTIME_WARMUP_S = 0.5
 
 def make_loop(params: LoopParams, seed: int) -> tuple[HapticLoop, SimulatedDevice]:
     """The wall scenario's loop with ``params``, on its own simulated device."""
-    sc = scenario(SCENARIO)
-    cfg = sc.device
-    dev = SimulatedDevice(cfg, rng=np.random.default_rng(seed), intent=sc.intent)
-    return HapticLoop(dev, cfg, sc.build(cfg.simulation.tick_s), params), dev
+    loop = scenario(SCENARIO).loop(params, seed=seed)
+    return loop, loop.device
 
 
 def record_ctrl(dev: SimulatedDevice, body: Callable[[], Any]) -> tuple[Any, list[np.ndarray]]:
@@ -243,7 +240,6 @@ def run_lockstep(trials: int, duration_s: float, seed: int = 0, warmup: int = 2)
 
     results = {}
     for v in variants:
-        q = statistics.quantiles(v.ratio, n=4)
         results[v.name] = {
             "estimators": estimators[v.name],
             "ticks": len(v.ctrl),
@@ -252,7 +248,7 @@ def run_lockstep(trials: int, duration_s: float, seed: int = 0, warmup: int = 2)
             "floor_us_per_tick": statistics.median(v.floor_us),
             "extra_us_per_tick": statistics.median(a - b for a, b in zip(v.us, v.floor_us, strict=True)),
             "ratio": statistics.median(v.ratio),
-            "ratio_iqr": [q[0], q[2]],
+            "ratio_iqr": iqr(v.ratio),
             "floor_matches_trajectory": v.floor_matches,
         }
     ratio = results["loop"]["ratio"]
@@ -318,25 +314,8 @@ def run_realtime(runs: int, duration_s: float, seed: int = 0) -> dict[str, Any]:
     }
 
 
-def _environment() -> dict[str, Any]:
-    return {
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "mujoco": mujoco.__version__,
-        "machine": platform.machine(),
-        "cpus": os.cpu_count(),
-    }
 
 
-def format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """A plain-text table, first column left-aligned and the others right-aligned."""
-    widths = [max(len(r[c]) for r in [header, *rows]) for c in range(len(header))]
-
-    def line(cells: Sequence[str]) -> str:
-        return "  ".join(cell.ljust(w) if c == 0 else cell.rjust(w)
-                         for c, (cell, w) in enumerate(zip(cells, widths, strict=True))).rstrip()
-
-    return "\n".join([line(header), "  ".join("-" * w for w in widths), *(line(r) for r in rows)])
 
 
 def report_lockstep(res: dict[str, Any]) -> str:
@@ -400,7 +379,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.part in ("realtime", "all"):
         result["realtime"] = run_realtime(args.realtime_runs, args.realtime_duration, args.seed)
     result["goal_met"] = all(result[p]["goal_met"] for p in ("lockstep", "realtime") if p in result)
-    result["environment"] = _environment()
+    result["environment"] = environment()
     if args.json:
         print(json.dumps(result, indent=2))
     else:

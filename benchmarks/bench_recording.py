@@ -5,7 +5,7 @@ What it measures
 The ``wall`` scenario (default device, velocity ``current``, every other estimator in shadow,
 passivity on) runs lockstep for ``--duration`` seconds, alternately with a recorder writing
 ``.rrd`` files into a temporary folder and without, from the same seed. Reported: the median
-per-tick time of each (whole ``loop.run`` calls, recorder set-up and closing included), the
+per-tick time of each (the device, the loop and the recorder built and run each trial), the
 median per-trial ratio (goal: at most 1.1x), and the file's bytes per recorded tick.
 
 How
@@ -25,29 +25,16 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
-from haptics.device import SimulatedDevice
-from haptics.loop import HapticLoop, LoopParams
-from haptics.recording import Recorder, RecordingParams
+from haptics.recording import RecordingParams
 from haptics.scenarios import scenario
 
 
 def one_run(folder: Path | None, duration: float, flush_s: float, index: int) -> tuple[int, int, int]:
     """(ns, ticks, bytes) of one run, recorded into ``folder`` or not."""
-    sc = scenario("wall")
-    cfg = sc.device
-    device = SimulatedDevice(cfg, rng=np.random.default_rng(0), intent=sc.intent, scene_mjcf=sc.scene_mjcf())
-    scene = sc.build(cfg.simulation.tick_s)
-    scene.place(device.model)
-    params = LoopParams()
     path = None if folder is None else folder / f"run{index}.rrd"
     started = time.perf_counter_ns()
-    recorder = None
-    if path is not None:
-        recorder = Recorder(RecordingParams(path=path, flush_interval_s=flush_s), cfg,
-                            {"scene": "wall", "seed": 0, **params.describe()}, device.model)
-    result = HapticLoop(device, cfg, scene, params, recorder=recorder).run(duration)
+    recording = None if path is None else RecordingParams(path=path, flush_interval_s=flush_s)
+    result = scenario("wall").loop(recording=recording).run(duration)
     elapsed = time.perf_counter_ns() - started
     size = path.stat().st_size if path is not None else 0
     return elapsed, result.ticks, size

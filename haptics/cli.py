@@ -145,11 +145,8 @@ def _shadows(text: str, source: str) -> tuple[str, ...] | None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from haptics.config import SimulationParams
-    from haptics.device import SimulatedDevice
-    from haptics.loop import HapticLoop, LoopParams
+    from haptics.loop import LoopParams
     from haptics.passivity import PassivityParams
     from haptics.run_report import format_summary
     from haptics.scenarios import scenario
@@ -164,20 +161,15 @@ def _run(args: argparse.Namespace) -> int:
     params = LoopParams(velocity=args.velocity, shadows=_shadows(args.shadow, args.velocity),
                         observer_velocity=args.observer_velocity, realtime=args.realtime,
                         passivity=PassivityParams(enabled=args.passivity == "on"))
-    device = SimulatedDevice(config, rng=np.random.default_rng(args.seed), intent=sc.intent,
-                             scene_mjcf=sc.scene_mjcf())
-    scene = sc.build(config.simulation.tick_s)
-    scene.place(device.model)
-    recorder = None
+    recording = None
     if args.record is not None:
-        from haptics.recording import Recorder, RecordingParams
+        from haptics.recording import RecordingParams
 
         spawn = args.spawn and _has_display()
         if args.spawn and not spawn:
             print("haptics: no display here: recording to the file only", file=sys.stderr)
-        run_properties = {"scene": sc.name, "seed": args.seed, **params.describe()}
-        recorder = Recorder(RecordingParams(path=args.record, spawn=spawn), config, run_properties, device.model)
-    loop = HapticLoop(device, config, scene, params, recorder=recorder)
+        recording = RecordingParams(path=args.record, spawn=spawn)
+    loop = sc.loop(params, config=config, seed=args.seed, recording=recording)
     stopped = []
 
     def stop(signum: int, _frame: object) -> None:
@@ -186,7 +178,7 @@ def _run(args: argparse.Namespace) -> int:
 
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        if recorder is not None:
+        if recording is not None:
             print(f"recording to {args.record}", file=sys.stderr, flush=True)
         result = loop.run(args.duration or sc.duration_s)
     finally:

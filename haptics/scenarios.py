@@ -17,13 +17,20 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from estimation import checks
 from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.hand import AngleStep, HandParams, Intent, Sinusoid
+from haptics.loop import HapticLoop, LoopParams
 from haptics.mechanism import MechanismParams
 from scenes import Damper, DamperParams, Scene, SteerByWire, VehicleParams, Wall
+
+if TYPE_CHECKING:
+    from haptics.recording import RecordingParams
 
 __all__ = ["SCENARIOS", "Scenario", "scenario"]
 
@@ -41,6 +48,38 @@ class Scenario:
     def scene_mjcf(self) -> str:
         """The scene's MJCF (its geometry)."""
         return self.build(self.device.simulation.tick_s).mjcf()
+
+    def loop(self, params: LoopParams | None = None, *, config: DeviceConfig | None = None, seed: int = 0,
+             recording: RecordingParams | None = None, properties: dict[str, Any] | None = None) -> HapticLoop:
+        """The haptic loop of this scenario on a simulated device, ready to :meth:`~HapticLoop.run`.
+
+        Parameters
+        ----------
+        params:
+            Loop settings (defaults: current source, every other estimator in shadow).
+        config:
+            The device (default: the scenario's own).
+        seed:
+            Seed of the sensors' noise.
+        recording:
+            Record the run to this file, with ``properties`` beside the scene, the seed and the
+            loop's settings.
+        """
+        from haptics.device import SimulatedDevice
+
+        params = params or LoopParams()
+        config = config or self.device
+        device = SimulatedDevice(config, rng=np.random.default_rng(seed), intent=self.intent,
+                                 scene_mjcf=self.scene_mjcf())
+        scene = self.build(config.simulation.tick_s)
+        scene.place(device.model)
+        recorder = None
+        if recording is not None:
+            from haptics.recording import Recorder
+
+            run = {"scene": self.name, "seed": seed, **params.describe(), **(properties or {})}
+            recorder = Recorder(recording, config, run, device.model)
+        return HapticLoop(device, config, scene, params, recorder=recorder)
 
 
 def _swing(low: float, high: float, frequency_Hz: float) -> Intent:

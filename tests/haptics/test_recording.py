@@ -15,24 +15,14 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
-from haptics.device import SimulatedDevice
-from haptics.loop import HapticLoop, LoopParams
-from haptics.recording import SIGNALS, Recorder, RecordingParams, sidecar_path
+from haptics.recording import SIGNALS, RecordingParams, sidecar_path
 from haptics.replay import ReplayError, read_recording, reestimate
 from haptics.scenarios import scenario
 
 
 def record(path: Path, duration: float = 4.0, flush_interval_s: float = 1.0):
-    sc = scenario("wall")
-    cfg = sc.device
-    device = SimulatedDevice(cfg, rng=np.random.default_rng(0), intent=sc.intent, scene_mjcf=sc.scene_mjcf())
-    scene = sc.build(cfg.simulation.tick_s)
-    scene.place(device.model)
-    params = LoopParams()
-    run_properties = {"scene": "wall", "seed": 0, **params.describe()}
-    recorder = Recorder(RecordingParams(path=path, flush_interval_s=flush_interval_s), cfg, run_properties,
-                        device.model)
-    return HapticLoop(device, cfg, scene, params, recorder=recorder).run(duration)
+    loop = scenario("wall").loop(recording=RecordingParams(path=path, flush_interval_s=flush_interval_s))
+    return loop.run(duration)
 
 
 @pytest.fixture(scope="module")
