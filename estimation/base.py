@@ -96,7 +96,7 @@ class Estimator(ABC):
         self.reset()
         sample = Sample()
         update = self.update
-        for k, (t, c, i, v) in enumerate(zip(*samples.rows(), strict=True)):
-            sample.t_s, sample.counts, sample.current_A, sample.voltage_V = t, c, i, v
+        for k, (t, c, i, v, e) in enumerate(zip(*samples.rows(), strict=True)):
+            sample.t_s, sample.counts, sample.current_A, sample.voltage_V, sample.edge_t_s = t, c, i, v, e
             result[k] = update(sample)
         return result

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,9 @@ class Sample:
         Measured motor terminal voltage in volts.
     status:
         Bit flags of the sensors (``STATUS_*``), 0 when all is well.
+    edge_t_s:
+        Capture time of the encoder's most recent edge, seconds (the count then became
+        ``counts``); ``-inf`` before the first edge.
     """
 
     t_s: float = 0.0
@@ -41,14 +45,15 @@ class Sample:
     current_A: float = 0.0
     voltage_V: float = 0.0
     status: int = 0
+    edge_t_s: float = -math.inf
 
 
 @dataclass(frozen=True, slots=True)
 class SampleBlock:
     """A run of samples of one joint as columns, for offline estimation.
 
-    All arrays have shape ``(n,)``: ``t_s`` and ``current_A`` and ``voltage_V`` float64,
-    ``counts`` int64, ``status`` int64 (zeros when not given).
+    All arrays have shape ``(n,)``: ``t_s``, ``current_A``, ``voltage_V`` and ``edge_t_s`` float64,
+    ``counts`` and ``status`` int64 (``status`` and ``edge_t_s`` may be ``None``: not recorded).
     """
 
     t_s: NDArray[np.float64]
@@ -56,6 +61,7 @@ class SampleBlock:
     current_A: NDArray[np.float64]
     voltage_V: NDArray[np.float64]
     status: NDArray[np.int64] | None = None
+    edge_t_s: NDArray[np.float64] | None = None
 
     def __len__(self) -> int:
         return int(self.t_s.shape[0])
@@ -69,6 +75,7 @@ class SampleBlock:
             current_A=np.zeros(n),
             voltage_V=np.zeros(n),
             status=np.zeros(n, dtype=np.int64),
+            edge_t_s=np.full(n, -np.inf),
         )
 
     def store(self, k: int, sample: Sample) -> None:
@@ -79,8 +86,12 @@ class SampleBlock:
         self.voltage_V[k] = sample.voltage_V
         if self.status is not None:
             self.status[k] = sample.status
+        if self.edge_t_s is not None:
+            self.edge_t_s[k] = sample.edge_t_s
 
-    def rows(self) -> tuple[list[float], list[int], list[float], list[float]]:
-        """The columns as Python lists, for fast scalar iteration."""
+    def rows(self) -> tuple[list[float], list[int], list[float], list[float], list[float]]:
+        """The columns as Python lists, for fast scalar iteration (``edge_t_s`` is ``-inf``
+        throughout when it was not recorded)."""
+        edges = self.edge_t_s.tolist() if self.edge_t_s is not None else [-math.inf] * len(self)
         return (self.t_s.tolist(), self.counts.tolist(), self.current_A.tolist(),
-                self.voltage_V.tolist())
+                self.voltage_V.tolist(), edges)

@@ -165,6 +165,8 @@ class SimulatedDevice:
         for j in range(self.n_joints):
             self._i_cmd[j] = 0.0
             self.true_motor_angle[j] = self.true_motor_speed[j] = 0.0
+            self.samples[j].counts = 0
+            self.samples[j].edge_t_s = -math.inf
             self.true_current[j] = self.true_voltage[j] = 0.0
             self._current[j].reset(0.0)
             self._voltage[j].reset(0.0)
@@ -216,13 +218,18 @@ class SimulatedDevice:
         v = v_start if voltage_mode else self._current_mode_voltage(self._i_cmd[j], speed)
         i_prev = self.true_current[j]
         i = self._act.item(self._actadr[j]) if self._has_L else (v - self._K * speed) / self._R
+        angle_prev = self.true_motor_angle[j]
         self.true_motor_angle[j] = angle
         self.true_motor_speed[j] = speed
         self.true_current[j] = i
         self.true_voltage[j] = v
         sample = self.samples[j]
-        sample.t_s = self.tick * self.dt_s
-        sample.counts = self._encoder.counts(angle)
+        t = self.tick * self.dt_s
+        counts = self._encoder.counts(angle)
+        if counts != sample.counts and self.tick:
+            sample.edge_t_s = self._encoder.edge_time(t - self.dt_s, self.dt_s, angle_prev, angle, sample.counts, counts)
+        sample.t_s = t
+        sample.counts = counts
         current, voltage = self._current[j], self._voltage[j]
         sample.current_A = current.measure(i_prev, i)
         sample.voltage_V = voltage.measure(v_start, v)

@@ -3,7 +3,9 @@ voltage divider) read by an ADC.
 
 Encoder. ``counts = floor(theta_motor / delta)`` with ``delta = 2 pi / counts_per_rev``: the
 count changes on each edge, as a quadrature decoder's does. Default 4096 counts/rev, as in the
-paper (0.2 rev/s = 0.82 counts/ms).
+paper (0.2 rev/s = 0.82 counts/ms). A capture timer stamps the last edge of each tick: the time
+the angle, taken as linear across the tick, crossed the last count boundary, floored to the
+timer's resolution (default 1 us). A reversal inside one tick is not resolved.
 
 Analog channel. The true quantity ``x`` (A or V) passes, in this order, through
 1. the sensor's bandwidth: a first-order low-pass, integrated exactly for an input that is
@@ -53,23 +55,36 @@ class EncoderParams:
     ----------
     counts_per_rev:
         Counts per motor revolution after quadrature decoding (integer >= 1).
+    timer_resolution_s:
+        Resolution of the edge capture timer (> 0).
     """
 
     counts_per_rev: int = 4096
+    timer_resolution_s: float = 1e-6
 
     def __post_init__(self) -> None:
         checks.integer_at_least("counts_per_rev", self.counts_per_rev, 1)
+        checks.positive("timer_resolution_s", self.timer_resolution_s)
 
 
 class Encoder:
-    """Turns the motor angle into counts (see the module docstring)."""
+    """Turns the motor angle into counts and stamps edges (see the module docstring)."""
 
     def __init__(self, params: EncoderParams) -> None:
         self._per_rad = params.counts_per_rev / (2.0 * math.pi)
+        self._resolution = params.timer_resolution_s
 
     def counts(self, motor_angle_rad: float) -> int:
         """``floor(theta / delta)``."""
         return math.floor(motor_angle_rad * self._per_rad)
+
+    def edge_time(self, t0: float, dt: float, angle0: float, angle1: float, counts0: int, counts1: int) -> float:
+        """Time of the last edge in a tick from ``(t0, angle0, counts0)`` to ``t0 + dt`` (``counts1``
+        differs from ``counts0``): the crossing of the last boundary, floored to the timer."""
+        # the last boundary crossed: counts1 going up, counts1 + 1 going down
+        boundary = (counts1 if counts1 > counts0 else counts1 + 1) / self._per_rad
+        t = t0 + dt * (boundary - angle0) / (angle1 - angle0)
+        return math.floor(t / self._resolution) * self._resolution
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -14,8 +14,8 @@ NAMES = estimator_names()
 
 def loop_update(est, block: SampleBlock) -> np.ndarray:
     out = []
-    for t, c, i, v in zip(*block.rows(), strict=True):
-        out.append(est.update(Sample(t_s=t, counts=c, current_A=i, voltage_V=v)))
+    for t, c, i, v, e in zip(*block.rows(), strict=True):
+        out.append(est.update(Sample(t_s=t, counts=c, current_A=i, voltage_V=v, edge_t_s=e)))
     return np.array(out)
 
 
@@ -65,8 +65,8 @@ def test_estimate_leaves_state_as_update_loop(name, setup, noisy_block):
     a.estimate(head)
     b = make_estimator(name, setup)
     loop_update(b, head)
-    for t, c, i, v in list(zip(*noisy_block.rows(), strict=True))[2000:2100]:
-        s = Sample(t_s=t, counts=c, current_A=i, voltage_V=v)
+    for t, c, i, v, e in list(zip(*noisy_block.rows(), strict=True))[2000:2100]:
+        s = Sample(t_s=t, counts=c, current_A=i, voltage_V=v, edge_t_s=e)
         assert a.update(s) == b.update(s)
 
 

@@ -97,7 +97,7 @@ def test_missing_file(tmp_path):
 
 
 def test_command_line_reports_a_bad_config_in_one_line(tmp_path):
-    path = write(tmp_path, "[encoder]\ncounts_per_rev = 0\n")
+    path = write(tmp_path, "[encoder]\ncounts_per_rev = 0\ntimer_resolution_s = 1e-6\n")
     proc = subprocess.run([sys.executable, "-m", "haptics", "velocity-experiment", "--config", str(path),
                            "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
