@@ -227,7 +227,8 @@ class SimulatedDevice:
         t = self.tick * self.dt_s
         counts = self._encoder.counts(angle)
         if counts != sample.counts and self.tick:
-            sample.edge_t_s = self._encoder.edge_time(t - self.dt_s, self.dt_s, angle_prev, angle, sample.counts, counts)
+            sample.edge_t_s = self._encoder.edge_time(t - self.dt_s, self.dt_s, angle_prev, angle,
+                                                      sample.counts, counts)
         sample.t_s = t
         sample.counts = counts
         current, voltage = self._current[j], self._voltage[j]

@@ -35,6 +35,7 @@ import mujoco
 import numpy as np
 
 from estimation import checks
+from estimation.linalg import zoh_discretise
 from scenes.base import Scene
 
 __all__ = ["SteerByWire", "SteeringParams", "VehicleParams", "steady_state"]
@@ -112,21 +113,6 @@ class SteeringParams:
         checks.non_negative("stop_damping_Nms_rad", self.stop_damping_Nms_rad)
 
 
-def _expm(a: np.ndarray) -> np.ndarray:
-    """Matrix exponential by scaling and squaring of a Taylor series (small matrices)."""
-    norm = float(np.abs(a).sum(axis=1).max())
-    squarings = max(0, math.ceil(math.log2(norm)) + 1) if norm > 0.5 else 0
-    x = a / 2.0**squarings
-    term = np.eye(a.shape[0])
-    total = term.copy()
-    for k in range(1, 20):
-        term = term @ x / k
-        total = total + term
-    for _ in range(squarings):
-        total = total @ total
-    return total
-
-
 def steady_state(vehicle: VehicleParams, hand_wheel_rad: float) -> dict[str, float]:
     """Closed-form steady cornering at a held hand-wheel angle.
 
@@ -161,10 +147,9 @@ class SteerByWire(Scene):
         self.vehicle = vehicle or VehicleParams()
         self.steering = steering or SteeringParams()
         a, b = self.vehicle.matrices()
-        phi = _expm(a * dt_s)
-        gamma = np.linalg.solve(a, (phi - np.eye(2)) @ b)
+        phi, gamma, _ = zoh_discretise(a, b, dt_s)
         self._phi = phi.tolist()
-        self._gamma = gamma.tolist()
+        self._gamma = gamma[:, 0].tolist()
         v, s = self.vehicle, self.steering
         self._inv_u = 1.0 / v.speed_m_s
         self._inv_g = 1.0 / v.steering_ratio
