@@ -15,8 +15,10 @@ from estimation.errors import ConfigError, HapticsError
 from estimation.filtered_difference import EncoderFiltered, EncoderFilteredParams
 from estimation.filters import LowPass
 from estimation.finite_difference import EncoderDifference
+from estimation.fused import Fused, FusedParams
 from estimation.registry import REGISTRY, estimator_names, make_estimator
 from estimation.sample import STATUS_CURRENT_SATURATED, STATUS_VOLTAGE_SATURATED, Sample, SampleBlock
+from estimation.time_stamp import TimeStamp, TimeStampParams
 from estimation.windowed_difference import EncoderWindow, EncoderWindowParams
 
 __all__ = [
@@ -34,10 +36,14 @@ __all__ = [
     "EncoderWindowParams",
     "Estimator",
     "EstimatorSetup",
+    "Fused",
+    "FusedParams",
     "HapticsError",
     "LowPass",
     "Sample",
     "SampleBlock",
+    "TimeStamp",
+    "TimeStampParams",
     "estimator_names",
     "make_estimator",
 ]

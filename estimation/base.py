@@ -31,6 +31,9 @@ class EstimatorSetup:
         Encoder counts per motor revolution (after quadrature decoding).
     resistance_ohm, inductance_H, torque_constant_NmA:
         Believed terminal resistance R, inductance L and torque (= back-EMF) constant K.
+    inertia_kgm2:
+        Believed inertia of everything the motor turns, at the motor shaft (model-based
+        estimators only).
     """
 
     dt_s: float = 1e-3
@@ -38,6 +41,7 @@ class EstimatorSetup:
     resistance_ohm: float = 2.32
     inductance_H: float = 0.24e-3
     torque_constant_NmA: float = 23.4e-3
+    inertia_kgm2: float = 1.23e-6
 
     def __post_init__(self) -> None:
         checks.positive("dt_s", self.dt_s)
@@ -45,6 +49,7 @@ class EstimatorSetup:
         checks.positive("resistance_ohm", self.resistance_ohm)
         checks.non_negative("inductance_H", self.inductance_H)
         checks.nonzero("torque_constant_NmA", self.torque_constant_NmA)
+        checks.positive("inertia_kgm2", self.inertia_kgm2)
 
     @property
     def rad_per_count(self) -> float:

@@ -10,6 +10,8 @@ from estimation.current_model import CurrentModel
 from estimation.errors import ConfigError
 from estimation.filtered_difference import EncoderFiltered
 from estimation.finite_difference import EncoderDifference
+from estimation.fused import Fused
+from estimation.time_stamp import TimeStamp
 from estimation.windowed_difference import EncoderWindow
 
 __all__ = ["REGISTRY", "estimator_names", "make_estimator"]
@@ -17,7 +19,7 @@ __all__ = ["REGISTRY", "estimator_names", "make_estimator"]
 #: Every registered estimator class by its name.
 REGISTRY: dict[str, type[Estimator]] = {
     cls.name: cls
-    for cls in (CurrentModel, CurrentIntegral, EncoderDifference, EncoderFiltered, EncoderWindow)
+    for cls in (CurrentModel, CurrentIntegral, EncoderDifference, EncoderFiltered, EncoderWindow, TimeStamp, Fused)
 }
 
 

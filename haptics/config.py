@@ -69,13 +69,17 @@ class DeviceConfig:
     simulation: SimulationParams = field(default_factory=SimulationParams)
 
     def estimator_setup(self) -> EstimatorSetup:
-        """An estimator set-up that believes this device's true motor model."""
+        """An estimator set-up that believes this device's true motor model and inertia (rotor,
+        handle and hand, reflected to the motor shaft through the ratio squared)."""
+        mech = self.mechanism
+        outside = mech.handle_inertia_kgm2 + (self.hand.inertia_kgm2 if self.hand else 0.0)
         return EstimatorSetup(
             dt_s=self.simulation.tick_s,
             counts_per_rev=self.encoder.counts_per_rev,
             resistance_ohm=self.motor.resistance_ohm,
             inductance_H=self.motor.inductance_H,
             torque_constant_NmA=self.motor.torque_constant_NmA,
+            inertia_kgm2=self.motor.rotor_inertia_kgm2 + outside / mech.transmission_ratio**2,
         )
 
 

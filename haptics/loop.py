@@ -116,7 +116,7 @@ class LoopParams:
 
 #: Columns of every run (float64 unless noted), one row per tick.
 COLUMNS = ("t_s", "angle_rad", "tau_scene_Nm", "tau_Nm", "command", "alpha_Nms_rad", "energy_obs_J",
-           "pc_dissipated_J", "contact_depth_rad", "current_A", "voltage_V")
+           "pc_dissipated_J", "contact_depth_rad", "current_A", "voltage_V", "edge_t_s")
 #: Columns a simulated device adds.
 TRUTH_COLUMNS = ("true_angle_rad", "true_speed_rad_s", "energy_true_J")
 
@@ -282,7 +282,7 @@ class HapticLoop:
         ratio, per_count, K, R = self._ratio, self._rad_per_count, self._K, self._R
         voltage_mode, supply = self._voltage_mode, self._supply
         inv_ratio_K = 1.0 / (ratio * K)
-        (t_c, angle_c, tau_s_c, tau_c, cmd_c, alpha_c, e_c, diss_c, depth_c, i_c, v_c) = (
+        (t_c, angle_c, tau_s_c, tau_c, cmd_c, alpha_c, e_c, diss_c, depth_c, i_c, v_c, edge_c) = (
             cols[name] for name in COLUMNS)
         truth = self._truth
         if truth:
@@ -312,6 +312,7 @@ class HapticLoop:
                 counts_col[k] = sample.counts
                 i_c[k] = sample.current_A
                 v_c[k] = sample.voltage_V
+                edge_c[k] = sample.edge_t_s
                 fault = check_sample(sample)
                 if fault is Fault.NONE and overran:
                     fault = check_overrun(k, True)

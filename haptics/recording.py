@@ -19,15 +19,16 @@ Entities (all on the ``tick`` sequence timeline and the ``time`` duration timeli
 * ``signals/energy``: observed, true, and dissipated by the controller (J);
 * ``signals/state``: the controller's alpha (N m s/rad), the scene's contact depth (rad) and the
   fault code (0 for none, see :class:`haptics.safety.Fault`);
-* ``samples``: the raw sample per tick, ``t_s``, ``counts``, ``current_A``, ``voltage_V`` (for
-  offline re-estimation; counts are exact in float64 up to 2^53);
+* ``samples``: the raw sample per tick, ``t_s``, ``counts``, ``current_A``, ``voltage_V``,
+  ``edge_t_s`` (for offline re-estimation; counts are exact in float64 up to 2^53);
 * ``device/handle``: the handle's rotation (a transform every ``pose_every`` ticks), under it the
   handle's geometry; ``scene``: the scene's static geometry;
 * ``events/contacts``: one row per contact at its onset tick, its statistics as values and a text
   line; ``events/faults``: one row per fault onset.
 
-Properties: ``config`` (every device parameter, ``section.key``), ``run`` (scene, velocity source,
-estimators, passivity, tick, counts per rev, ratio, motor constants).
+Properties: ``config`` (every device parameter, ``section.key``), ``estimator_setup`` (what the
+estimators believed: tick, counts per rev, motor constants, inertia), ``run`` (scene, velocity
+source, estimators, passivity, seed).
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ SIGNALS: dict[str, tuple[str, ...]] = {
     "signals/torque": ("tau_scene_Nm", "tau_Nm"),
     "signals/energy": ("energy_obs_J", "energy_true_J", "pc_dissipated_J"),
     "signals/state": ("alpha_Nms_rad", "contact_depth_rad", "fault"),
-    "samples": ("t_s", "counts", "current_A", "voltage_V"),
+    "samples": ("t_s", "counts", "current_A", "voltage_V", "edge_t_s"),
 }
 
 
@@ -135,6 +136,7 @@ class Recorder:
             rec.save(str(params.path))
         self.rec = rec
         rec.send_property("config", rr.AnyValues(**_flatten(config)))
+        rec.send_property("estimator_setup", rr.AnyValues(**dataclasses.asdict(config.estimator_setup())))
         rec.send_property("run", rr.AnyValues(**run_properties))
 
     # -- static content -----------------------------------------------------------------------

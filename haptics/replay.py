@@ -33,6 +33,7 @@ class Recording:
 
     path: Path
     config: dict[str, Any]
+    setup: dict[str, Any]
     run: dict[str, Any]
     signals: dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]]
     events: list[dict[str, Any]]
@@ -49,16 +50,17 @@ class Recording:
         return int(self.signals["samples"][0].shape[0])
 
     def estimator_setup(self) -> EstimatorSetup:
-        c = self.config
-        return EstimatorSetup(dt_s=c["simulation.tick_s"], counts_per_rev=int(c["encoder.counts_per_rev"]),
-                              resistance_ohm=c["motor.resistance_ohm"], inductance_H=c["motor.inductance_H"],
-                              torque_constant_NmA=c["motor.torque_constant_NmA"])
+        """What the live estimators believed."""
+        s = dict(self.setup)
+        s["counts_per_rev"] = int(s["counts_per_rev"])
+        return EstimatorSetup(**s)
 
     def samples(self) -> SampleBlock:
         """The raw samples, for offline estimation."""
         values = self.signals["samples"][1]
         return SampleBlock(t_s=values[:, 0].copy(), counts=values[:, 1].astype(np.int64),
-                           current_A=values[:, 2].copy(), voltage_V=values[:, 3].copy())
+                           current_A=values[:, 2].copy(), voltage_V=values[:, 3].copy(),
+                           edge_t_s=values[:, 4].copy())
 
     def speed(self, name: str) -> NDArray[np.float64]:
         """A recorded handle speed: ``"true"`` or an estimator that ran live."""
@@ -127,6 +129,7 @@ def _read(path: Path, shown: Path) -> Recording:
             raise ReplayError(f"{shown}: not a haptics recording (application {found})")
         parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
         config: dict[str, Any] = {}
+        setup: dict[str, Any] = {}
         run: dict[str, Any] = {}
         events: list[dict[str, Any]] = []
         faults: list[dict[str, Any]] = []
@@ -138,6 +141,8 @@ def _read(path: Path, shown: Path) -> Recording:
                     config.update(_one_row(batch))
                 elif entity == "__properties/run":
                     run.update(_one_row(batch))
+                elif entity == "__properties/estimator_setup":
+                    setup.update(_one_row(batch))
                 elif entity in ("events/contacts", "events/faults"):
                     rows = batch.to_pylist()
                     target = events if entity == "events/contacts" else faults
@@ -152,7 +157,7 @@ def _read(path: Path, shown: Path) -> Recording:
                         (ticks, values.flatten().to_numpy(zero_copy_only=False).reshape(-1, width)))
         except Exception as error:
             raise ReplayError(f"{shown}: corrupt, or not a haptics run recording ({_first_line(error)})") from None
-    if "simulation.tick_s" not in config or "estimators" not in run or "samples" not in parts:
+    if "simulation.tick_s" not in config or "dt_s" not in setup or "estimators" not in run or "samples" not in parts:
         raise ReplayError(f"{shown}: not a haptics run recording (no configuration or samples in it)")
     signals = {}
     for entity, pieces in parts.items():
@@ -160,7 +165,7 @@ def _read(path: Path, shown: Path) -> Recording:
         order = np.argsort(ticks, kind="stable")
         signals[entity] = (ticks[order], np.concatenate([v for _, v in pieces])[order])
     events.sort(key=lambda e: e["index"])
-    return Recording(shown, config, run, signals, events, faults)
+    return Recording(shown, config, setup, run, signals, events, faults)
 
 
 def _first_line(error: BaseException) -> str:

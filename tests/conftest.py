@@ -24,4 +24,8 @@ def noisy_block() -> SampleBlock:
     counts = np.floor(angle * 4096 / (2 * np.pi)).astype(np.int64)
     current = 0.02 + 0.02 * rng.standard_normal(n)
     voltage = 0.0234 * speed + 2.32 * 0.02 + 0.005 * rng.standard_normal(n)
-    return SampleBlock(t_s=t, counts=counts, current_A=current, voltage_V=voltage)
+    # capture times of the last edge: each tick's count change, stamped at a jittered instant within it
+    changed = np.concatenate([[False], counts[1:] != counts[:-1]])
+    stamps = np.where(changed, t - 1e-3 * rng.uniform(0.0, 1.0, n), -np.inf)
+    edge = np.maximum.accumulate(stamps)
+    return SampleBlock(t_s=t, counts=counts, current_A=current, voltage_V=voltage, edge_t_s=edge)

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from estimation import ConfigError, make_estimator
+from estimation import ConfigError, estimator_names, make_estimator
 from haptics import DCMotorParams, DeviceConfig, HandParams, Push, SimulatedDevice, Still
 from haptics.faults import FaultyDevice, Injection
 from haptics.hand import AngleStep
@@ -211,7 +211,8 @@ def test_shadow_estimates_equal_offline_estimation():
     from estimation import SampleBlock
 
     c = r.columns
-    block = SampleBlock(t_s=c["t_s"], counts=r.counts, current_A=c["current_A"], voltage_V=c["voltage_V"])
+    block = SampleBlock(t_s=c["t_s"], counts=r.counts, current_A=c["current_A"], voltage_V=c["voltage_V"],
+                        edge_t_s=c["edge_t_s"])
     for name, live in r.speeds.items():
         offline = make_estimator(name, cfg.estimator_setup()).estimate(block) / cfg.mechanism.transmission_ratio
         np.testing.assert_array_equal(live, offline)
@@ -301,8 +302,7 @@ def test_command_line_run_wall_json():
     assert set(s) >= {"scene", "velocity", "shadows", "contacts", "energy", "torque", "faults", "timing",
                       "velocity_error_rad_s", "passivity", "duration_s", "ticks"}
     assert s["ticks"] == 2000 and s["contacts"]["count"] == 1
-    assert set(s["velocity_error_rad_s"]) == {"current", "current-integral", "encoder", "encoder-filtered",
-                                              "encoder-window"}
+    assert set(s["velocity_error_rad_s"]) == set(estimator_names())
 
 
 @pytest.mark.parametrize("scene", ["damper", "viscous-region", "steer-by-wire"])

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
+from estimation import estimator_names
 from haptics.recording import SIGNALS, RecordingParams, sidecar_path
 from haptics.replay import ReplayError, read_recording, reestimate
 from haptics.scenarios import scenario
@@ -85,7 +86,7 @@ def test_contact_events_match_the_simulated_truth(recorded):
         assert event["error_rms.current"] > event["error_rms.encoder-filtered"]
 
 
-@pytest.mark.parametrize("name", ["current", "current-integral", "encoder", "encoder-filtered", "encoder-window"])
+@pytest.mark.parametrize("name", estimator_names())
 def test_offline_reestimation_equals_the_live_estimate(recorded, name):
     """Bit for bit: the same estimator on the same float64 samples, and the same division by the ratio."""
     path, _ = recorded

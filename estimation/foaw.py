@@ -1,0 +1,186 @@
+"""First-order adaptive windowing (FOAW): the slope of the longest window a line fits.
+
+Janabi-Sharifi, Hayward and Chen, "Discrete-time adaptive windowing for velocity estimation",
+IEEE Trans. Control Systems Technology 8(6), 2000.
+
+With ``y`` the encoder angle (counts times ``delta = 2 pi / counts_per_rev``), ``T`` the tick
+and ``d = noise_bound_counts * delta`` the bound on the position noise, window ``n``
+(``1 <= n <= N = window_max``, limited by the samples seen) holds the samples ``y[k-n] .. y[k]``
+and a line is drawn through it:
+
+* end-fit (``fit="end"``): the line through ``y[k]`` and ``y[k-n]``,
+
+      b_n = (y[k] - y[k-n]) / (n T)
+
+* best-fit (``fit="best"``): the least-squares line through the ``n + 1`` samples, which passes
+  through their mean point (mean time, mean angle),
+
+      b_n = sum_{i=0..n} (n - 2i) y[k-i] / (T n (n+1) (n+2) / 6)
+
+  This follows the paper. Some public implementations instead draw the best-fit line through
+  ``y[k]`` with the least-squares slope; that is not what is done here.
+
+Window ``n`` is accepted if every one of its samples lies within ``d`` of its line,
+``|y[k-j] - line(t[k-j])| <= d`` for ``j = 0..n`` (a sample exactly at ``d`` is inside). ``n``
+grows from 1 while the window is accepted, stops at the first rejected one, and the estimate is
+the slope of the last accepted window; ``n = 1`` is always accepted (both of its samples are on
+either line). Before two samples exist the output is 0.
+
+The arithmetic is on integer counts, ``nb = noise_bound_counts``:
+
+* end-fit: with ``s_j = c[k] - c[k-j]`` the test of sample ``j`` is ``|j s_n / n - s_j| <= nb``,
+  i.e. the slope ``s_n / n`` (counts per tick) lies in ``[(s_j - nb) / j, (s_j + nb) / j]``. The
+  intersection of these intervals over the interior ``j < n`` is narrowed as ``n`` grows, so an
+  update costs O(N) rather than the O(N^2) of testing every sample of every window. The
+  divisions are correctly rounded, which keeps the order of these small rationals: the float
+  tests are the exact ones for integer counts and a dyadic ``nb`` such as 0.5.
+* best-fit: with ``u_i = c[k-i] - c[k]``, ``S0 = sum u_i``, ``S1 = sum (n - 2i) u_i`` and
+  ``A = n (n+1) (n+2)``, the residual of sample ``i`` times ``A`` is the integer
+  ``A u_i + 6 S1 i - (n (n+2) S0 + 3 n S1)``, tested against ``nb A``. ``S0`` and ``S1`` are
+  updated in O(1) as ``n`` grows, but every sample is tested again for every window: O(N^2)
+  per update at worst (a straight, accepted run).
+
+The estimate is ``delta / T`` times a slope in counts per tick: on a ramp of whole counts it is
+the finite difference's number bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from estimation import checks
+from estimation.base import Estimator, EstimatorSetup
+from estimation.errors import ConfigError
+from estimation.sample import Sample
+
+__all__ = ["Foaw", "FoawParams"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class FoawParams:
+    """Tunables of the adaptive window.
+
+    Attributes
+    ----------
+    window_max:
+        Longest window N in ticks (integer >= 1); the estimate's worst delay is about N T / 2.
+    noise_bound_counts:
+        Bound d on the position noise in counts (>= 0); 0.5 is the rounding band of the encoder.
+    fit:
+        ``"end"`` (line through the window's end samples) or ``"best"`` (least-squares line).
+    """
+
+    window_max: int = 16
+    noise_bound_counts: float = 0.5
+    fit: str = "end"
+
+    def __post_init__(self) -> None:
+        checks.integer_at_least("window_max", self.window_max, 1)
+        checks.non_negative("noise_bound_counts", self.noise_bound_counts)
+        if self.fit not in ("end", "best"):
+            raise ConfigError("fit", self.fit, "'end' or 'best'")
+
+
+class Foaw(Estimator):
+    """Slope of the longest window (up to ``window_max`` ticks) whose line fits within ``d``."""
+
+    name = "foaw"
+    Params = FoawParams
+
+    def __init__(self, setup: EstimatorSetup, params: FoawParams | None = None) -> None:
+        super().__init__(setup)
+        self.params = params or FoawParams()
+        p = self.params
+        n_max = p.window_max
+        self._n_max = n_max
+        self._size = n_max + 1
+        self._nb = float(p.noise_bound_counts)
+        self._best = p.fit == "best"
+        self._scale = setup.rad_per_count / setup.dt_s
+        # the last N + 1 counts, written twice (at pos and pos + N + 1) so that the sample n
+        # ticks back is buf[pos + N + 1 - n] with no wrap-around
+        self._buf = [0] * (2 * self._size)
+        # best-fit: u_i = c[k-i] - c[k], and per n the integers A = n(n+1)(n+2), n(n+2), 3n
+        # and the tolerance nb A
+        self._u = [0] * self._size
+        self._a = [n * (n + 1) * (n + 2) for n in range(self._size)]
+        self._b = [n * (n + 2) for n in range(self._size)]
+        self._tol = [self._nb * a for a in self._a]
+        self._ranges = [range(n + 1) for n in range(self._size)]
+        self.reset()
+
+    def reset(self) -> None:
+        self._pos = 0  # ring slot the next sample is written to
+        self._seen = 0  # earlier samples held, saturating at N
+
+    def update(self, sample: Sample) -> float:
+        c = sample.counts
+        buf = self._buf
+        pos = self._pos
+        top = pos + self._size
+        buf[pos] = c
+        buf[top] = c
+        self._pos = pos + 1 if pos < self._n_max else 0
+        m = self._seen
+        if m < self._n_max:
+            self._seen = m + 1
+        if m == 0:
+            return 0.0
+        if self._best:
+            return self._scale * self._best_fit(c, top, m)
+        nb = self._nb
+        # n = 1: b_1 = (y[k] - y[k-1]) / T, always accepted
+        s = c - buf[top - 1]
+        slope = float(s)
+        lo = -math.inf
+        hi = math.inf
+        for n in range(2, m + 1):
+            # interior sample j = n - 1 must be within nb of the line:
+            # (s_j - nb) / j <= s_n / n <= (s_j + nb) / j
+            j = n - 1
+            bound = (s - nb) / j
+            if bound > lo:
+                lo = bound
+            bound = (s + nb) / j
+            if bound < hi:
+                hi = bound
+            s = c - buf[top - n]
+            # b_n = (y[k] - y[k-n]) / (n T), in counts per tick
+            b = s / n
+            if b < lo or b > hi:
+                break
+            slope = b
+        return self._scale * slope
+
+    def _best_fit(self, c: int, top: int, m: int) -> float:
+        """Slope in counts per tick of the last accepted least-squares window."""
+        buf = self._buf
+        u = self._u
+        # n = 1: the line through two samples, slope c[k] - c[k-1], always accepted
+        x = buf[top - 1] - c
+        u[1] = x
+        s0 = x  # S0 = sum_{i=0..n} u_i (u_0 = 0)
+        w = x  # W = sum_{i=0..n} i u_i
+        slope = float(-x)
+        a_of, b_of, tol_of, ranges = self._a, self._b, self._tol, self._ranges
+        for n in range(2, m + 1):
+            x = buf[top - n] - c
+            u[n] = x
+            s0 += x
+            w += n * x
+            # S1 = sum (n - 2i) u_i = n S0 - 2 W; b_n = 6 S1 / (n (n+1) (n+2)) counts per tick
+            s1 = n * s0 - 2 * w
+            a = a_of[n]
+            g = 6 * s1
+            # A e_i = A u_i + 6 S1 i - (n (n+2) S0 + 3 n S1), |A e_i| <= nb A
+            k = b_of[n] * s0 + 3 * n * s1
+            tol = tol_of[n]
+            lo = k - tol
+            hi = k + tol
+            for i in ranges[n]:
+                r = a * u[i] + g * i
+                if r < lo or r > hi:
+                    return slope
+            slope = g / a
+        return slope

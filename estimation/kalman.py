@@ -1,0 +1,243 @@
+"""Kalman filters on the encoder angle: constant-velocity and constant-acceleration models.
+
+Belanger, "Estimation of angular velocity and acceleration from shaft-encoder measurements",
+IEEE ICRA 1992.
+
+The angle is measured, ``y[k] = H x[k] + v[k]`` with ``H = [1, 0, ...]`` and the encoder's
+quantisation taken as white noise of variance ``R = delta^2 / 12`` (``delta = 2 pi /
+counts_per_rev``). The state moves by ``x[k+1] = F x[k] + w[k]``, ``w`` of covariance ``Q``:
+
+* constant velocity (``KalmanCV``), ``x = [angle, speed]``, white acceleration of spectral
+  density ``q`` in rad^2/s^3::
+
+      F = [[1, T], [0, 1]]      Q = q [[T^3/3, T^2/2], [T^2/2, T]]
+
+* constant acceleration (``KalmanCA``), ``x = [angle, speed, acceleration]``, white jerk of
+  spectral density ``q`` in rad^2/s^5::
+
+      F = [[1, T, T^2/2], [0, 1, T], [0, 0, 1]]
+      Q = q [[T^5/20, T^4/8, T^3/6], [T^4/8, T^3/3, T^2/2], [T^3/6, T^2/2, T]]
+
+Each tick: predict ``x = F x``, ``P = F P F^T + Q``; then with ``S = P00 + R`` and
+``K = P[:, 0] / S``, correct ``x += K (y - x0)``, ``P -= K S K^T`` (so ``P0j *= R / S``,
+``Pij -= Ki P0j``). This is the full time-varying filter, written out in Python floats on the
+unique entries of the symmetric covariance; the output is the speed state.
+
+Initialisation: at the first sample ``x = [y[0], 0, (0)]`` and ``P = diag(R, 1e3^2, (1e5^2))``:
+the angle is the measurement, and the speed (1000 rad/s, about 10^4 rpm) and acceleration
+(1e5 rad/s^2) are known to no better than what a haptic motor can reach. The output is 0 at
+the first sample; the filter then starts as a finite difference and narrows to its steady
+state in about 0.1 s (CV) and 0.2 s (CA).
+
+Default ``q`` (1 kHz, 4096 counts/rev, so ``R = 1.96e-7 rad^2``), computed from the filters'
+steady states:
+
+* CV, ``q = 10 rad^2/s^3``: steady gains ``K = [0.489, 161 /s]``, the speed estimate's -3 dB
+  bandwidth 76 Hz with no resonance peak, a low-frequency delay of 2.5 ms, and a speed noise
+  of 0.085 rad/s rms for white noise of variance R (the finite difference's is
+  ``sqrt(2 R) / T = 0.63 rad/s``). Under a constant acceleration ``a`` its speed settles to a
+  lag of ``a (K0 / K1 - T / 2)`` (the fixed point of the steady error ``e = (I - K H)(F e + g)``,
+  ``g = [a T^2 / 2, a T]``), 2.53 ms times ``a``.
+* CA, ``q = 1e5 rad^2/s^5``: steady gains ``K = [0.432, 121 /s, 17022 /s^2]``, the same speed
+  noise level (0.077 rad/s rms) and a -3 dB bandwidth of 74 Hz, with no steady error under a
+  constant acceleration but a resonance peak of 1.6 (at 37 Hz) in its speed response.
+
+A larger ``q`` widens the bandwidth (about as ``q^(1/4)`` for CV, ``q^(1/6)`` for CA) and lets
+more quantisation noise through.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from estimation import checks
+from estimation.base import Estimator, EstimatorSetup
+from estimation.sample import Sample
+
+__all__ = ["KalmanCA", "KalmanCAParams", "KalmanCV", "KalmanCVParams"]
+
+#: Initial standard deviation of the speed state, rad/s.
+SPEED_STD0_RAD_S = 1e3
+#: Initial standard deviation of the acceleration state (CA), rad/s^2.
+ACCEL_STD0_RAD_S2 = 1e5
+
+
+@dataclass(frozen=True, kw_only=True)
+class KalmanCVParams:
+    """Tunables of the constant-velocity Kalman filter.
+
+    Attributes
+    ----------
+    process_noise_rad2_s3:
+        Spectral density q of the white acceleration in rad^2/s^3 (> 0).
+    """
+
+    process_noise_rad2_s3: float = 10.0
+
+    def __post_init__(self) -> None:
+        checks.positive("process_noise_rad2_s3", self.process_noise_rad2_s3)
+
+
+@dataclass(frozen=True, kw_only=True)
+class KalmanCAParams:
+    """Tunables of the constant-acceleration Kalman filter.
+
+    Attributes
+    ----------
+    process_noise_rad2_s5:
+        Spectral density q of the white jerk in rad^2/s^5 (> 0).
+    """
+
+    process_noise_rad2_s5: float = 1e5
+
+    def __post_init__(self) -> None:
+        checks.positive("process_noise_rad2_s5", self.process_noise_rad2_s5)
+
+
+class KalmanCV(Estimator):
+    """Two-state (angle, speed) Kalman filter with white acceleration."""
+
+    name = "kalman-cv"
+    Params = KalmanCVParams
+
+    def __init__(self, setup: EstimatorSetup, params: KalmanCVParams | None = None) -> None:
+        super().__init__(setup)
+        self.params = params or KalmanCVParams()
+        q = self.params.process_noise_rad2_s3
+        t = setup.dt_s
+        self._scale = setup.rad_per_count
+        self._t = t
+        self._r = setup.rad_per_count ** 2 / 12.0
+        # Q = q [[T^3/3, T^2/2], [T^2/2, T]]
+        self._q00 = q * t ** 3 / 3.0
+        self._q01 = q * t ** 2 / 2.0
+        self._q11 = q * t
+        self.reset()
+
+    def reset(self) -> None:
+        self._x0 = self._x1 = 0.0
+        self._p00 = self._p01 = self._p11 = 0.0
+        self._started = False
+
+    def update(self, sample: Sample) -> float:
+        y = self._scale * sample.counts
+        if not self._started:
+            # x = [y0, 0], P = diag(R, sigma_w0^2)
+            self._x0 = y
+            self._x1 = 0.0
+            self._p00 = self._r
+            self._p01 = 0.0
+            self._p11 = SPEED_STD0_RAD_S ** 2
+            self._started = True
+            return 0.0
+        t = self._t
+        x1 = self._x1
+        p01 = self._p01
+        p11 = self._p11
+        # x = F x
+        x0 = self._x0 + t * x1
+        # P = F P F^T + Q
+        p00 = self._p00 + t * (2.0 * p01 + t * p11) + self._q00
+        p01 = p01 + t * p11 + self._q01
+        p11 = p11 + self._q11
+        # S = P00 + R, K = P[:, 0] / S
+        r = self._r
+        s = p00 + r
+        k0 = p00 / s
+        k1 = p01 / s
+        # x += K (y - H x)
+        e = y - x0
+        self._x0 = x0 + k0 * e
+        self._x1 = x1 = x1 + k1 * e
+        # P -= K S K^T: P11 -= K1 P01; P0j *= R / S
+        self._p11 = p11 - k1 * p01
+        g = r / s
+        self._p00 = p00 * g
+        self._p01 = p01 * g
+        return x1
+
+
+class KalmanCA(Estimator):
+    """Three-state (angle, speed, acceleration) Kalman filter with white jerk."""
+
+    name = "kalman-ca"
+    Params = KalmanCAParams
+
+    def __init__(self, setup: EstimatorSetup, params: KalmanCAParams | None = None) -> None:
+        super().__init__(setup)
+        self.params = params or KalmanCAParams()
+        q = self.params.process_noise_rad2_s5
+        t = setup.dt_s
+        self._scale = setup.rad_per_count
+        self._t = t
+        self._h = t * t / 2.0
+        self._r = setup.rad_per_count ** 2 / 12.0
+        # Q = q [[T^5/20, T^4/8, T^3/6], [T^4/8, T^3/3, T^2/2], [T^3/6, T^2/2, T]]
+        self._q00 = q * t ** 5 / 20.0
+        self._q01 = q * t ** 4 / 8.0
+        self._q02 = q * t ** 3 / 6.0
+        self._q11 = q * t ** 3 / 3.0
+        self._q12 = q * t ** 2 / 2.0
+        self._q22 = q * t
+        self.reset()
+
+    def reset(self) -> None:
+        self._x0 = self._x1 = self._x2 = 0.0
+        self._p00 = self._p01 = self._p02 = self._p11 = self._p12 = self._p22 = 0.0
+        self._started = False
+
+    def update(self, sample: Sample) -> float:
+        y = self._scale * sample.counts
+        if not self._started:
+            # x = [y0, 0, 0], P = diag(R, sigma_w0^2, sigma_a0^2)
+            self._x0 = y
+            self._x1 = self._x2 = 0.0
+            self._p00 = self._r
+            self._p01 = self._p02 = self._p12 = 0.0
+            self._p11 = SPEED_STD0_RAD_S ** 2
+            self._p22 = ACCEL_STD0_RAD_S2 ** 2
+            self._started = True
+            return 0.0
+        t = self._t
+        h = self._h
+        x1 = self._x1
+        x2 = self._x2
+        p01 = self._p01
+        p02 = self._p02
+        p11 = self._p11
+        p12 = self._p12
+        p22 = self._p22
+        # x = F x
+        x0 = self._x0 + t * x1 + h * x2
+        x1 = x1 + t * x2
+        # F P (the rows needed), then (F P) F^T + Q
+        a00 = self._p00 + t * p01 + h * p02
+        a01 = p01 + t * p11 + h * p12
+        a02 = p02 + t * p12 + h * p22
+        a11 = p11 + t * p12
+        a12 = p12 + t * p22
+        p00 = a00 + t * a01 + h * a02 + self._q00
+        p01 = a01 + t * a02 + self._q01
+        p02 = a02 + self._q02
+        p11 = a11 + t * a12 + self._q11
+        p12 = a12 + self._q12
+        p22 = p22 + self._q22
+        # S = P00 + R, K = P[:, 0] / S
+        r = self._r
+        s = p00 + r
+        k1 = p01 / s
+        k2 = p02 / s
+        # x += K (y - H x)
+        e = y - x0
+        self._x0 = x0 + (p00 / s) * e
+        self._x1 = x1 = x1 + k1 * e
+        self._x2 = x2 + k2 * e
+        # P -= K S K^T: Pij -= Ki P0j for i, j >= 1; P0j *= R / S
+        self._p11 = p11 - k1 * p01
+        self._p12 = p12 - k1 * p02
+        self._p22 = p22 - k2 * p02
+        g = r / s
+        self._p00 = p00 * g
+        self._p01 = p01 * g
+        self._p02 = p02 * g
+        return x1

@@ -1,0 +1,146 @@
+"""The time-stamping and fused estimators: analytic cases, and the fused filter on the simulated motor."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from estimation import EstimatorSetup, SampleBlock, make_estimator
+from estimation.fused import FusedParams
+
+DT = 1e-3
+DELTA = 2 * math.pi / 4096
+
+
+def edges_block(speed: np.ndarray) -> SampleBlock:
+    """Samples of a motor at ``speed`` (rad/s per tick), with exact edge capture times."""
+    n = speed.shape[0]
+    t = np.arange(n) * DT
+    angle = np.concatenate([[0.0], np.cumsum(speed[:-1]) * DT])
+    counts = np.floor(angle / DELTA).astype(np.int64)
+    edge = np.full(n, -np.inf)
+    for k in range(1, n):
+        if counts[k] != counts[k - 1]:
+            boundary = (counts[k] if counts[k] > counts[k - 1] else counts[k] + 1) * DELTA
+            edge[k] = t[k - 1] + DT * (boundary - angle[k - 1]) / (angle[k] - angle[k - 1])
+        else:
+            edge[k] = edge[k - 1]
+    z = np.zeros(n)
+    return SampleBlock(t_s=t, counts=counts, current_A=z, voltage_V=z, edge_t_s=edge)
+
+
+def test_time_stamp_is_exact_at_constant_speed():
+    """Exact edge times of a constant speed lie on a line: its slope is the speed to rounding."""
+    w = make_estimator("time-stamp", EstimatorSetup()).estimate(edges_block(np.full(500, 0.9)))
+    np.testing.assert_allclose(w[100:], 0.9, rtol=1e-9)
+
+
+def test_time_stamp_resolves_a_speed_far_below_one_count_per_tick():
+    """0.05 rev/s is 0.2 counts per tick: the finite difference sees 0 or 1.53 rad/s, the edge times
+    the speed itself."""
+    speed = 0.05 * 2 * math.pi
+    w = make_estimator("time-stamp", EstimatorSetup()).estimate(edges_block(np.full(3000, speed)))
+    np.testing.assert_allclose(w[1000:], speed, rtol=1e-9)
+
+
+def test_time_stamp_decays_as_one_count_over_the_time_since_the_last_edge():
+    speed = np.concatenate([np.full(300, 3.0), np.zeros(300)])
+    block = edges_block(speed)
+    w = make_estimator("time-stamp", EstimatorSetup()).estimate(block)
+    last_edge = block.edge_t_s[-1]
+    since = block.t_s[350:] - last_edge
+    assert np.all(np.abs(w[350:]) <= DELTA / since * (1 + 1e-12))
+    assert abs(w[-1]) < 0.01
+
+
+def test_time_stamp_follows_a_reversal():
+    speed = np.concatenate([np.full(400, 2.0), np.full(400, -2.0)])
+    w = make_estimator("time-stamp", EstimatorSetup()).estimate(edges_block(speed))
+    np.testing.assert_allclose(w[300:400], 2.0, rtol=1e-9)
+    np.testing.assert_allclose(w[700:], -2.0, rtol=1e-9)
+
+
+def simulated_run(config, n: int, volts: np.ndarray, seed: int = 1, intent=None):
+    from haptics import SimulatedDevice
+
+    dev = SimulatedDevice(config, rng=np.random.default_rng(seed), intent=intent)
+    block, truth = SampleBlock.empty(n), np.zeros(n)
+    command = [0.0]
+    for k in range(n):
+        block.store(k, dev.samples[0])
+        truth[k] = dev.true_motor_speed[0]
+        command[0] = volts[k]
+        dev.write(command)
+    return block, truth
+
+
+@pytest.fixture(scope="module")
+def square_wave_run():
+    """The stated excitation: the bare motor driven by a voltage square wave, 1 V +- 0.8 V at 1 Hz, 40 s."""
+    from haptics import DeviceConfig, DriverParams
+
+    cfg = DeviceConfig(driver=DriverParams(mode="voltage"))
+    n = 40_000
+    t = np.arange(n) * DT
+    block, truth = simulated_run(cfg, n, 1.0 + 0.8 * np.sign(np.sin(2 * np.pi * t)))
+    return cfg, block, truth
+
+
+@pytest.mark.parametrize("factor", [0.8, 1.2])
+def test_fused_adapts_a_resistance_set_20_percent_wrong(square_wave_run, factor):
+    """The current steps of the square wave separate R from an offset: after 40 s the filter's R is
+    the motor's within 2 %, and its speed has no bias (the encoder pins it) within 0.1 %."""
+    cfg, block, truth = square_wave_run
+    setup = dataclasses.replace(cfg.estimator_setup(), resistance_ohm=factor * cfg.motor.resistance_ohm)
+    est = make_estimator("fused", setup)
+    w = est.estimate(block)
+    assert est.resistance_ohm == pytest.approx(cfg.motor.resistance_ohm, rel=0.02)
+    err = w[5000:] - truth[5000:]
+    assert abs(err.mean()) < 1e-3 * np.abs(truth[5000:]).mean()
+
+
+def test_fused_without_adaptation_keeps_its_resistance(square_wave_run):
+    cfg, block, _ = square_wave_run
+    setup = dataclasses.replace(cfg.estimator_setup(), resistance_ohm=1.2 * cfg.motor.resistance_ohm)
+    est = make_estimator("fused", setup, FusedParams(adapt_resistance=False))
+    est.estimate(block)
+    assert est.resistance_ohm == 1.2 * cfg.motor.resistance_ohm
+
+
+def test_fused_speed_is_unbiased_with_a_current_sensor_offset():
+    """A 40 mA offset (a fifth of the ACS712's worst zero-current error) biases method 1 by R i_0 / K
+    = 4 rad/s; the fused filter's speed stays within 2 % at a held 1 rev/s."""
+    from haptics import AnalogSensorParams, DeviceConfig, DriverParams, SpeedHold
+    from haptics.velocity_experiment import DYNAMOMETER
+
+    cfg = DeviceConfig(driver=DriverParams(mode="voltage"), hand=DYNAMOMETER,
+                       current_sensor=AnalogSensorParams(offset=0.04))
+    w_held = 2 * math.pi
+    n = 6000
+    volts = np.full(n, cfg.motor.steady_voltage(w_held) + cfg.driver.dead_time_error_V)
+    block, truth = simulated_run(cfg, n, volts, intent=SpeedHold(w_held))
+    fused = make_estimator("fused", cfg.estimator_setup()).estimate(block)
+    method1 = make_estimator("current", cfg.estimator_setup()).estimate(block)
+    held = slice(2000, n)
+    assert abs(fused[held].mean() - truth[held].mean()) < 0.02 * w_held
+    assert method1[held].mean() - truth[held].mean() == pytest.approx(
+        -cfg.motor.resistance_ohm * 0.04 / cfg.motor.torque_constant_NmA, rel=0.1)
+
+
+def test_fused_tracks_a_fast_sinusoid_without_delay():
+    """Where filters lag: a 20 Hz sinusoidal voltage. The fused speed's delay is under one tick and its
+    rms error under half the encoder difference's."""
+    from haptics import DeviceConfig, DriverParams
+    from haptics.velocity_experiment import delay_s
+
+    cfg = DeviceConfig(driver=DriverParams(mode="voltage"))
+    n = 1500
+    block, truth = simulated_run(cfg, n, 2.0 * np.sin(2 * np.pi * 20.0 * np.arange(n) * DT))
+    fused = make_estimator("fused", cfg.estimator_setup()).estimate(block)
+    fd = make_estimator("encoder", cfg.estimator_setup()).estimate(block)
+    s = slice(300, n)
+    assert abs(delay_s(fused[s], truth[s], DT)) < DT
+    assert np.sqrt(np.mean((fused[s] - truth[s]) ** 2)) < 0.5 * np.sqrt(np.mean((fd[s] - truth[s]) ** 2))
