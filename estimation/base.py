@@ -80,8 +80,8 @@ class Estimator(ABC):
     def update(self, sample: Sample) -> float:
         """Take one tick's sample and return the speed estimate in rad/s."""
 
-    def estimate(self, samples: SampleBlock,
-                 out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    def estimate(self, samples: SampleBlock, out: NDArray[np.float64] | None = None,
+                 faulty: NDArray[np.bool_] | None = None) -> NDArray[np.float64]:
         """Reset, then estimate every row of ``samples``; equal to looping :meth:`update`.
 
         Parameters
@@ -90,6 +90,9 @@ class Estimator(ABC):
             The run, shape ``(n,)`` columns.
         out:
             Optional preallocated float64 array of shape ``(n,)`` to write into.
+        faulty:
+            Optional boolean mask of rows the loop refused as faulty: there, as in the loop, the
+            estimator is reset instead of updated and the estimate is 0.
 
         Returns
         -------
@@ -101,7 +104,12 @@ class Estimator(ABC):
         self.reset()
         sample = Sample()
         update = self.update
+        skip = [False] * n if faulty is None else faulty.tolist()
         for k, (t, c, i, v, e) in enumerate(zip(*samples.rows(), strict=True)):
+            if skip[k]:
+                self.reset()
+                result[k] = 0.0
+                continue
             sample.t_s, sample.counts, sample.current_A, sample.voltage_V, sample.edge_t_s = t, c, i, v, e
             result[k] = update(sample)
         return result

@@ -38,9 +38,11 @@ class EncoderDifference(Estimator):
         self._started = True
         return w
 
-    def estimate(self, samples: SampleBlock,
-                 out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-        """Vectorised form of the :meth:`update` loop (same numbers)."""
+    def estimate(self, samples: SampleBlock, out: NDArray[np.float64] | None = None,
+                 faulty: NDArray[np.bool_] | None = None) -> NDArray[np.float64]:
+        """Vectorised form of the :meth:`update` loop (same numbers); with ``faulty`` rows, the loop."""
+        if faulty is not None and faulty.any():
+            return super().estimate(samples, out, faulty)
         self.reset()
         result = np.empty(len(samples)) if out is None else out
         if len(samples):

@@ -38,6 +38,16 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"haptics: error: {message}\n")
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a non-negative integer")
+    return value
+
+
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -73,7 +83,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="steer-by-wire: vehicle speed, m/s (default: %(default)s)")
     run.add_argument("--maneuver", choices=("sine", "step"), default="sine",
                      help="steer-by-wire: the driver's steering script (default: %(default)s)")
-    run.add_argument("--seed", type=int, default=0, help="seed of the sensors' noise (default: %(default)s)")
+    run.add_argument("--seed", type=_seed, default=0, help="seed of the sensors' noise (default: %(default)s)")
     run.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
     run.add_argument("--record", type=Path, metavar="FILE.rrd", help="record the run to a Rerun file")
     run.add_argument("--spawn", action="store_true", help="also stream the recording to a Rerun viewer")
@@ -90,7 +100,7 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument("--out", type=Path, default=Path("velocity-experiment"),
                      help="directory for the PNG figures and results.json (default: %(default)s)")
     exp.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
-    exp.add_argument("--seed", type=int, default=0, help="seed of the sensors' noise (default: %(default)s)")
+    exp.add_argument("--seed", type=_seed, default=0, help="seed of the sensors' noise (default: %(default)s)")
     exp.add_argument("--speeds", type=_speeds, help="held speeds, rev/s, comma-separated")
     exp.add_argument("--hold", type=float, help="seconds scored at each held speed (default 5)")
 
@@ -114,6 +124,10 @@ def _velocity_experiment(args: argparse.Namespace) -> int:
     if args.hold is not None:
         options["hold_s"] = args.hold
     experiment = VelocityExperiment(**options)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ConfigError("out", str(args.out), f"a directory that can be created ({error.strerror})") from None
     if not args.json:
         print(f"velocity experiment: {len(experiment.speeds_rev_s)} held speeds, "
               f"{len(experiment.sine_frequencies_Hz)} sinusoids, {len(experiment.variants)} estimators",
@@ -145,7 +159,7 @@ def _shadows(text: str, source: str) -> tuple[str, ...] | None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from haptics.config import SimulationParams
+    from haptics.config import MIN_SUBSTEPS, SimulationParams
     from haptics.loop import LoopParams
     from haptics.passivity import PassivityParams
     from haptics.run_report import format_summary
@@ -154,9 +168,9 @@ def _run(args: argparse.Namespace) -> int:
     sc = scenario(args.scene, vehicle_speed_m_s=args.vehicle_speed, maneuver=args.maneuver)
     config = sc.device if args.config is None else load_config(args.config)
     if args.rate is not None:
-        step = config.simulation.physics_step_s
+        # the same physics step where it fits, never fewer than MIN_SUBSTEPS per tick
         tick = 1.0 / args.rate
-        substeps = max(1, round(tick / step))
+        substeps = max(MIN_SUBSTEPS, round(tick / config.simulation.physics_step_s))
         config = dataclasses.replace(config, simulation=SimulationParams(tick_s=tick, physics_step_s=tick / substeps))
     params = LoopParams(velocity=args.velocity, shadows=_shadows(args.shadow, args.velocity),
                         observer_velocity=args.observer_velocity, realtime=args.realtime,

@@ -26,6 +26,10 @@ from haptics.sensors import AnalogSensorParams, EncoderParams
 __all__ = ["DeviceConfig", "SimulationParams", "config_from_dict", "dump_config", "load_config"]
 
 
+#: Fewest physics steps per tick.
+MIN_SUBSTEPS = 10
+
+
 @dataclass(frozen=True, kw_only=True)
 class SimulationParams:
     """Timing of the simulated plant.
@@ -35,7 +39,8 @@ class SimulationParams:
     tick_s:
         Control tick (1e-3 s for 1 kHz, > 0).
     physics_step_s:
-        MuJoCo step (> 0); the tick must be a whole multiple of it.
+        MuJoCo step (> 0); the tick must be a whole multiple of it, at least 10 times it (the
+        motor's electrical time constant, 0.1 ms, must be resolved).
     """
 
     tick_s: float = 1e-3
@@ -45,9 +50,12 @@ class SimulationParams:
         checks.positive("tick_s", self.tick_s)
         checks.positive("physics_step_s", self.physics_step_s)
         ratio = self.tick_s / self.physics_step_s
-        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        if abs(ratio - round(ratio)) > 1e-9 * ratio:
             raise ConfigError("physics_step_s", self.physics_step_s,
                               f"a step that divides tick_s = {self.tick_s} s a whole number of times")
+        if round(ratio) < MIN_SUBSTEPS:
+            raise ConfigError("physics_step_s", self.physics_step_s,
+                              f"at most tick_s / {MIN_SUBSTEPS} = {self.tick_s / MIN_SUBSTEPS} s")
 
     @property
     def substeps(self) -> int:

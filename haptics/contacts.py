@@ -43,12 +43,8 @@ class ContactTracker:
         self._peak = self._depth = self._e_in = self._e_out = 0.0
         self._pc = 0
 
-    @property
-    def in_contact(self) -> bool:
-        return self._in
-
     def update(self, tick: int, depth: float, torque_Nm: float, energy_step_J: float, pc_active: bool) -> None:
-        """Take one tick: the contact depth, the scene's torque, the true energy into the port
+        """Take one tick: the contact depth, the torque written, the true energy into the port
         over the tick, and whether the passivity controller acted."""
         if depth > 0.0:
             if not self._in:

@@ -172,6 +172,11 @@ class SimulatedDevice:
             self._voltage[j].reset(0.0)
             self._sense(j, 0.0)
 
+    def stop(self) -> None:
+        """Zero the motor's command (without stepping): what the loop does on its way out."""
+        for j in range(self.n_joints):
+            self._ctrl[self._motor_u[j]] = 0.0
+
     @property
     def t_s(self) -> float:
         """Time of the current sample, ``tick * tick_s``."""

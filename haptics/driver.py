@@ -54,7 +54,7 @@ class DriverParams:
     pwm_frequency_Hz:
         PWM carrier frequency (> 0), sets the dead-time error.
     duty_bits:
-        Duty-cycle resolution in bits (>= 1): ``2**duty_bits`` steps over [-1, 1].
+        Duty-cycle resolution in bits (1 to 32): ``2**duty_bits`` steps over [-1, 1].
     dead_time_s:
         Dead time per switching edge (>= 0).
     current_limit_A:
@@ -75,6 +75,8 @@ class DriverParams:
         checks.positive("supply_V", self.supply_V)
         checks.positive("pwm_frequency_Hz", self.pwm_frequency_Hz)
         checks.integer_at_least("duty_bits", self.duty_bits, 1)
+        if self.duty_bits > 32:
+            raise ConfigError("duty_bits", self.duty_bits, "an integer from 1 to 32")
         checks.non_negative("dead_time_s", self.dead_time_s)
         checks.positive("current_limit_A", self.current_limit_A)
 

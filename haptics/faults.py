@@ -54,6 +54,9 @@ class FaultyDevice:
         self.tick = 0
         self.commands.clear()
 
+    def stop(self) -> None:
+        self.device.stop()
+
     def read(self) -> tuple[Sample, ...]:
         injection = self.injections.get(self.tick)
         for src, out in zip(self.device.read(), self._out, strict=True):

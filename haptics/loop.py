@@ -17,7 +17,9 @@ One tick, in order (``HapticLoop.run``):
 The same code runs lockstep (a simulated device, ticks back to back) or in real time (paced to
 the wall clock; see :mod:`haptics.pacing`). Per tick it allocates nothing and does no numpy
 scalar maths; the garbage collector is off while the loop runs. Nothing in it raises: faults
-become zero torque and events (:mod:`haptics.safety`).
+become zero torque and events (:mod:`haptics.safety`), a recording that fails (a full disk)
+stops recording and is reported, and whatever ends the run, the device is told to stop (zero
+command) on the way out.
 
 With a simulated device the loop also keeps the truth: the true handle speed and the *true*
 energy at the port, ``E_true(n) = E_true(n-1) - tau(n-1) (theta(n) - theta(n-1))``, the work
@@ -61,6 +63,8 @@ class Device(Protocol):
     def write(self, commands: list[float]) -> None: ...
 
     def reset(self) -> None: ...
+
+    def stop(self) -> None: ...
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -138,6 +142,7 @@ class RunResult:
     timing: dict[str, Any]
     saturated_ticks: int
     has_truth: bool
+    recording_error: str = ""
 
     def summary(self) -> dict[str, Any]:
         """The run summarised, as the ``--json`` object of ``haptics run``."""
@@ -171,6 +176,8 @@ class RunResult:
             },
             "timing": self.timing,
         }
+        if self.recording_error:
+            out["recording_error"] = self.recording_error
         if self.has_truth:
             out["energy"]["true_J"] = _r(_last(c["energy_true_J"]))
             out["energy"]["true_min_J"] = _r(float(c["energy_true_J"].min(initial=0.0)))
@@ -239,6 +246,8 @@ class HapticLoop:
         self.contacts = ContactTracker(self.dt_s)
         self._truth = hasattr(device, "true_motor_angle")
         self.recorder = recorder
+        #: Why recording stopped during the last run ("" if it did not); the run went on.
+        self.recording_error = ""
         self._stop = [False]
 
     def request_stop(self) -> None:
@@ -250,6 +259,9 @@ class HapticLoop:
         if not (isinstance(duration_s, int | float) and math.isfinite(duration_s) and duration_s > 0):
             raise ConfigError("duration", duration_s, "a positive number of seconds")
         n = round(duration_s / self.dt_s)
+        if n < 1:
+            raise ConfigError("duration", duration_s, f"at least one tick ({self.dt_s} s)")
+        self.recording_error = ""
         device, scene, pc, safety, contacts = self.device, self.scene, self.passivity, self.safety, self.contacts
         device.reset()
         scene.reset()
@@ -313,6 +325,18 @@ class HapticLoop:
                 i_c[k] = sample.current_A
                 v_c[k] = sample.voltage_V
                 edge_c[k] = sample.edge_t_s
+                if truth:
+                    # the truth at the sample's instant (the write below advances the plant)
+                    # E_true(n) = E_true(n-1) - tau(n-1) (theta(n) - theta(n-1))
+                    theta_true = true_angle[0] / ratio
+                    step = -tau_prev * (theta_true - theta_true_prev) if k else 0.0
+                    e_true += step
+                    theta_true_prev = theta_true
+                    true_angle_c[k] = theta_true
+                    true_speed_c[k] = true_speed[0] / ratio
+                    e_true_c[k] = e_true
+                else:
+                    step = 0.0
                 fault = check_sample(sample)
                 if fault is Fault.NONE and overran:
                     fault = check_overrun(k, True)
@@ -352,34 +376,31 @@ class HapticLoop:
                 diss_c[k] = pc.dissipated_J
                 depth_c[k] = scene.contact_depth_rad
                 fault_col[k] = fault
-                if truth:
-                    # E_true(n) = E_true(n-1) - tau(n-1) (theta(n) - theta(n-1)), at the sample's time
-                    theta_true = true_angle[0] / ratio
-                    step = -tau_prev * (theta_true - theta_true_prev) if k else 0.0
-                    e_true += step
-                    theta_true_prev = theta_true
-                    true_angle_c[k] = theta_true
-                    true_speed_c[k] = true_speed[0] / ratio
-                    e_true_c[k] = e_true
-                else:
-                    step = 0.0
-                contacts.update(k, scene.contact_depth_rad, tau_scene, step, pc.alpha != 0.0)
+                contacts.update(k, scene.contact_depth_rad, tau, step, pc.alpha != 0.0)
                 tau_prev = tau
                 ticks = k + 1
-                if recorder is not None:
-                    recorder.tick(k)
+                if recorder is not None and not self.recording_error:
+                    try:
+                        recorder.tick(k)
+                    except Exception as error:  # a full disk must not stop the device: note it, go on
+                        self.recording_error = f"{type(error).__name__}: {error}"
                 overran = pacer.end(k, started)
         finally:
+            device.stop()
             gc.unfreeze()
             if gc_was_enabled:
                 gc.enable()
             contacts.finish(ticks)
-            if recorder is not None:
-                recorder.finish(ticks)
+            if recorder is not None and not self.recording_error:
+                try:
+                    recorder.finish(ticks)
+                except Exception as error:
+                    self.recording_error = f"{type(error).__name__}: {error}"
         return RunResult(scene=scene.name, params=self.params, ticks=ticks, dt_s=self.dt_s,
                          columns={name: np.array(cols[name][:ticks]) for name in names},
                          counts=np.array(counts_col[:ticks], dtype=np.int64),
                          fault_code=np.array(fault_col[:ticks], dtype=np.int8),
                          speeds={name: np.array(v[:ticks]) / self._ratio for name, v in speeds.items()},
                          faults=faults, contacts=contacts, timing=timing_summary(pacer, ticks),
-                         saturated_ticks=safety.saturated_ticks, has_truth=truth)
+                         saturated_ticks=safety.saturated_ticks, has_truth=truth,
+                         recording_error=self.recording_error)

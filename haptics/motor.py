@@ -34,7 +34,8 @@ class DCMotorParams:
     inductance_H:
         Terminal inductance L (>= 0; 0 removes the electrical dynamics).
     torque_constant_NmA:
-        Torque constant K, equal to the back-EMF constant in V s/rad (!= 0).
+        Torque constant K, equal to the back-EMF constant in V s/rad (> 0; wire a reversed
+        motor the other way round).
     rotor_inertia_kgm2:
         Rotor inertia J (> 0).
     viscous_friction_Nms:
@@ -53,7 +54,7 @@ class DCMotorParams:
     def __post_init__(self) -> None:
         checks.positive("resistance_ohm", self.resistance_ohm)
         checks.non_negative("inductance_H", self.inductance_H)
-        checks.nonzero("torque_constant_NmA", self.torque_constant_NmA)
+        checks.positive("torque_constant_NmA", self.torque_constant_NmA)
         checks.positive("rotor_inertia_kgm2", self.rotor_inertia_kgm2)
         checks.non_negative("viscous_friction_Nms", self.viscous_friction_Nms)
         checks.non_negative("coulomb_friction_Nm", self.coulomb_friction_Nm)

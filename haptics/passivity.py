@@ -32,6 +32,7 @@ otherwise) and zero below ``min_speed``. What saturation leaves undissipated sta
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from estimation import checks
@@ -91,8 +92,10 @@ class PassivityController:
         #: Damping applied this tick, N m s/rad.
         self.alpha = 0.0
         self._tau_env = 0.0  # the environment's torque computed this tick
-        self._tau_env_held = 0.0  # ... and the one held over the current tick
-        self._alpha_v2_held = 0.0  # alpha v^2 of the controller's torque held over it
+        self._alpha_v2 = 0.0  # alpha v^2 of the controller's torque computed this tick
+        self._total = 0.0  # their total
+        self._tau_env_held = 0.0  # ... and what is held over the current tick
+        self._alpha_v2_held = 0.0
 
     def update(self, tau_Nm: float, speed_rad_s: float) -> float:
         """Account the last tick and return ``tau - alpha v`` for this one."""
@@ -119,6 +122,10 @@ class PassivityController:
     def applied(self, tau_Nm: float) -> None:
         """The torque really written this tick (after safety): what is held over the next tick."""
         total = self._total
-        scale = 1.0 if tau_Nm == total else (tau_Nm / total if total != 0.0 else 0.0)
-        self._tau_env_held = scale * self._tau_env
-        self._alpha_v2_held = scale * self._alpha_v2
+        if tau_Nm == total:
+            self._tau_env_held, self._alpha_v2_held = self._tau_env, self._alpha_v2
+        elif total != 0.0 and math.isfinite(total):
+            scale = tau_Nm / total
+            self._tau_env_held, self._alpha_v2_held = scale * self._tau_env, scale * self._alpha_v2
+        else:  # refused (a non-finite torque, a fault): nothing is held
+            self._tau_env_held = self._alpha_v2_held = 0.0

@@ -17,8 +17,9 @@ Entities (all on the ``tick`` sequence timeline and the ``time`` duration timeli
 * ``signals/torque``: the scene's torque and the torque written (N m); ``signals/torque/contacts``:
   a marker at each contact's onset;
 * ``signals/energy``: observed, true, and dissipated by the controller (J);
-* ``signals/state``: the controller's alpha (N m s/rad), the scene's contact depth (rad) and the
-  fault code (0 for none, see :class:`haptics.safety.Fault`);
+* ``signals/state``: the controller's alpha (N m s/rad), the scene's contact depth (rad), the
+  fault code (0 for none, see :class:`haptics.safety.Fault`) and the driver command written (A
+  in current mode, V in voltage mode);
 * ``samples``: the raw sample per tick, ``t_s``, ``counts``, ``current_A``, ``voltage_V``,
   ``edge_t_s`` (for offline re-estimation; counts are exact in float64 up to 2^53);
 * ``device/handle``: the handle's rotation (a transform every ``pose_every`` ticks), under it the
@@ -47,6 +48,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from estimation import checks
+from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.safety import Fault
 
@@ -59,7 +61,7 @@ SIGNALS: dict[str, tuple[str, ...]] = {
     "signals/position": ("angle_rad", "true_angle_rad"),
     "signals/torque": ("tau_scene_Nm", "tau_Nm"),
     "signals/energy": ("energy_obs_J", "energy_true_J", "pc_dissipated_J"),
-    "signals/state": ("alpha_Nms_rad", "contact_depth_rad", "fault"),
+    "signals/state": ("alpha_Nms_rad", "contact_depth_rad", "fault", "command"),
     "samples": ("t_s", "counts", "current_A", "voltage_V", "edge_t_s"),
 }
 
@@ -88,6 +90,10 @@ class RecordingParams:
     spawn: bool = False
 
     def __post_init__(self) -> None:
+        path = Path(self.path)
+        object.__setattr__(self, "path", path)
+        if not path.parent.is_dir():
+            raise ConfigError("record", str(path), "a file in an existing directory")
         checks.positive("flush_interval_s", self.flush_interval_s)
         checks.integer_at_least("pose_every", self.pose_every, 1)
 
@@ -146,7 +152,7 @@ class Recorder:
         names = {"signals/position": ["angle (encoder)", "angle (true)"],
                  "signals/torque": ["scene", "written"],
                  "signals/energy": ["observed", "true", "dissipated by controller"],
-                 "signals/state": ["passivity alpha", "contact depth", "fault code"]}
+                 "signals/state": ["passivity alpha", "contact depth", "fault code", "command (A or V)"]}
         for entity, series in names.items():
             rec.log(entity, rr.SeriesLines(names=series), static=True)
         rec.log("signals/speed", rr.SeriesLines(names=["true", *estimators]), static=True)
@@ -303,7 +309,7 @@ class Recorder:
         for tick, fault in self._faults[self._faults_sent:]:
             rec.set_time("tick", sequence=tick)
             rec.set_time("time", duration=tick * self.dt_s)
-            rec.log("events/faults", rr.AnyValues(tick=tick, kind=fault.label),
+            rec.log("events/faults", rr.AnyValues(kind=fault.label, code=int(fault)),
                     rr.TextLog(f"fault: {fault.label} at tick {tick}", level="WARN"))
         self._faults_sent = len(self._faults)
         rec.reset_time()

@@ -18,7 +18,8 @@ from numpy.typing import NDArray
 
 from estimation import EstimatorSetup, SampleBlock, make_estimator
 from estimation.errors import HapticsError
-from haptics.recording import APPLICATION_ID, sidecar_path
+from haptics.recording import APPLICATION_ID, SIGNALS, sidecar_path
+from haptics.safety import Fault
 
 __all__ = ["Recording", "ReplayError", "format_events", "read_recording", "reestimate"]
 
@@ -61,6 +62,11 @@ class Recording:
         return SampleBlock(t_s=values[:, 0].copy(), counts=values[:, 1].astype(np.int64),
                            current_A=values[:, 2].copy(), voltage_V=values[:, 3].copy(),
                            edge_t_s=values[:, 4].copy())
+
+    def faulty_samples(self) -> NDArray[np.bool_]:
+        """The ticks whose sample the loop refused (its estimators were reset there)."""
+        code = self.signals["signals/state"][1][:, SIGNALS["signals/state"].index("fault")]
+        return (code != Fault.NONE) & (code != Fault.NON_FINITE_COMMAND)
 
     def speed(self, name: str) -> NDArray[np.float64]:
         """A recorded handle speed: ``"true"`` or an estimator that ran live."""
@@ -144,11 +150,12 @@ def _read(path: Path, shown: Path) -> Recording:
                 elif entity == "__properties/estimator_setup":
                     setup.update(_one_row(batch))
                 elif entity in ("events/contacts", "events/faults"):
-                    rows = batch.to_pylist()
-                    target = events if entity == "events/contacts" else faults
-                    target.extend({k: _python(v) for k, v in row.items()
-                                   if not k.startswith("rerun.") and k not in ("tick", "time", "TextLog:text",
-                                                                              "TextLog:level")} for row in rows)
+                    # a contact's values hold its ticks; a fault's tick is its row's on the tick timeline
+                    contact = entity == "events/contacts"
+                    dropped = ("time", "TextLog:text", "TextLog:level") + (("tick",) if contact else ())
+                    (events if contact else faults).extend(
+                        {k: _python(v) for k, v in row.items() if not k.startswith("rerun.") and k not in dropped}
+                        for row in batch.to_pylist())
                 elif "Scalars:scalars" in batch.schema.names and "tick" in batch.schema.names:
                     ticks = batch.column("tick").to_numpy()
                     values = batch.column("Scalars:scalars")
@@ -164,6 +171,16 @@ def _read(path: Path, shown: Path) -> Recording:
         ticks = np.concatenate([t for t, _ in pieces])
         order = np.argsort(ticks, kind="stable")
         signals[entity] = (ticks[order], np.concatenate([v for _, v in pieces])[order])
+    # a kill between the parts of a block leaves some entities a block ahead of others: keep the
+    # ticks that every per-tick signal has
+    per_tick = [e for e in (*SIGNALS, "signals/speed") if e in signals]
+    if len(per_tick) < len(SIGNALS) + 1:
+        raise ReplayError(f"{shown}: not a haptics run recording, or killed before its first block")
+    common = min(signals[e][0].shape[0] for e in per_tick)
+    for e in per_tick:
+        signals[e] = (signals[e][0][:common], signals[e][1][:common])
+    events = [e for e in events if e["onset_tick"] < common]
+    faults = [f for f in faults if f["tick"] < common]
     events.sort(key=lambda e: e["index"])
     return Recording(shown, config, setup, run, signals, events, faults)
 
@@ -179,12 +196,14 @@ def reestimate(recording: Recording, name: str) -> dict[str, Any]:
     Returns the estimator's rms error against the recorded true speed during each contact,
     beside the encoder difference's (run offline too), and, when ``name`` ran live, the largest
     difference between its live and offline estimates (0: the loop's live estimate is exact).
+    Ticks the loop refused as faulty are treated as the loop treated them (reset, 0).
     """
     setup = recording.estimator_setup()
     ratio = recording.config["mechanism.transmission_ratio"]
     block = recording.samples()
-    offline = make_estimator(name, setup).estimate(block) / ratio
-    encoder = make_estimator("encoder", setup).estimate(block) / ratio
+    faulty = recording.faulty_samples()
+    offline = make_estimator(name, setup).estimate(block, faulty=faulty) / ratio
+    encoder = make_estimator("encoder", setup).estimate(block, faulty=faulty) / ratio
     truth = recording.speed("true")
     per_event = []
     for event in recording.events:

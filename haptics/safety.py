@@ -12,9 +12,11 @@ Faults, checked every tick before anything is rendered:
 A fault gives zero torque on the tick it is detected, and is recorded as an event at its onset.
 Recovery policy: the faulty sample is not given to the estimators, which are reset and restart
 from the next good sample; torque stays at zero until ``hold_s`` has passed without any fault
-(time for the estimators to settle again), then ramps in over ``ramp_s``, as at start. The
-encoder check compares each sample with the one before, faulty or not, so a lasting jump of
-the count is one fault, not a fault for ever. Nothing here raises.
+(time for the estimators to settle again), then ramps in over ``ramp_s``, as at start. An
+encoder jump is the exception: after it the count no longer says where the handle is, so the
+torque stays at zero until the loop is reset (the device must be homed again); the check goes
+on comparing each sample with the one before, so the latch is one fault event, not one per
+tick. Nothing here raises.
 """
 
 from __future__ import annotations
@@ -104,13 +106,9 @@ class SafetySupervisor:
         self._ramp_tick = 0
         self._clear_ticks = self._hold_ticks  # ticks without a fault since the last one
         self._overrun_ticks: deque[int] = deque()
+        self._lost_position = False
         #: Ticks whose torque was clipped at the limit.
         self.saturated_ticks = 0
-
-    @property
-    def max_jump_counts(self) -> int:
-        """Most counts one tick may move."""
-        return self._max_jump
 
     def check_sample(self, sample: Sample) -> Fault:
         """The fault this sample shows, or ``Fault.NONE``."""
@@ -147,7 +145,11 @@ class SafetySupervisor:
         if fault is not Fault.NONE:
             self._clear_ticks = 0
             self._ramp_tick = 0
+            if fault is Fault.ENCODER_JUMP:
+                self._lost_position = True
             return 0.0, fault
+        if self._lost_position:
+            return 0.0, Fault.NONE
         if self._clear_ticks < self._hold_ticks:
             self._clear_ticks += 1
             return 0.0, Fault.NONE
@@ -162,8 +164,3 @@ class SafetySupervisor:
             self.saturated_ticks += 1
             return -limit, Fault.NONE
         return torque_Nm, Fault.NONE
-
-    @property
-    def holding(self) -> bool:
-        """Torque is held at zero after a fault."""
-        return self._clear_ticks < self._hold_ticks

@@ -104,7 +104,7 @@ class AnalogSensorParams:
     bandwidth_Hz:
         First-order bandwidth (> 0; ``inf`` for an ideal sensor).
     adc_bits:
-        ADC resolution (integer >= 0; 0 for an ideal converter).
+        ADC resolution (integer from 0 to 32; 0 for an ideal converter).
     adc_low_V, adc_high_V:
         ADC input range, V (low < high).
     oversampling:
@@ -130,6 +130,8 @@ class AnalogSensorParams:
                 or not self.bandwidth_Hz > 0:
             raise ConfigError("bandwidth_Hz", self.bandwidth_Hz, "a number > 0 (inf for an ideal sensor)")
         checks.integer_at_least("adc_bits", self.adc_bits, 0)
+        if self.adc_bits > 32:
+            raise ConfigError("adc_bits", self.adc_bits, "an integer from 0 to 32")
         checks.finite("adc_low_V", self.adc_low_V)
         checks.finite("adc_high_V", self.adc_high_V)
         if not self.adc_high_V > self.adc_low_V:

@@ -38,7 +38,11 @@ def test_sections_left_out_take_defaults(tmp_path):
     [
         ("motor", "resistance_ohm", 0.0, "expected a number > 0"),
         ("motor", "resistance_ohm", -2.0, "expected a number > 0"),
-        ("motor", "torque_constant_NmA", 0.0, "expected a nonzero number"),
+        ("motor", "torque_constant_NmA", 0.0, "expected a number > 0"),
+        ("motor", "torque_constant_NmA", -0.0234, "expected a number > 0"),
+        ("driver", "duty_bits", 2000, "expected an integer from 1 to 32"),
+        ("current_sensor", "adc_bits", 2000, "expected an integer from 0 to 32"),
+        ("simulation", "physics_step_s", 0.001, "expected at most tick_s / 10"),
         ("motor", "inductance_H", -1e-4, "expected a number >= 0"),
         ("motor", "rotor_inertia_kgm2", "heavy", "expected a real number"),
         ("encoder", "counts_per_rev", 0, "expected an integer >= 1"),

@@ -94,6 +94,8 @@ def test_tick_must_be_a_whole_multiple_of_the_physics_step():
         SimulationParams(tick_s=1e-3, physics_step_s=3e-4)
     with pytest.raises(ConfigError, match="physics_step_s"):
         SimulationParams(tick_s=1e-3, physics_step_s=2e-3)
+    with pytest.raises(ConfigError, match=r"physics_step_s = 0.0002: expected at most tick_s / 10"):
+        SimulationParams(tick_s=1e-3, physics_step_s=2e-4)  # 5 substeps: too coarse for L/R = 0.1 ms
     assert SimulationParams(tick_s=1e-3, physics_step_s=1e-4).substeps == 10
 
 

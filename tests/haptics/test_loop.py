@@ -156,10 +156,42 @@ def test_each_sample_fault_gives_zero_torque_on_its_tick(injection, fault):
     assert device.commands[300] == [0.0]  # zero on the faulty tick itself
     assert (r.faults[0][0], r.faults[0][1]) == (300, fault)
     assert r.fault_code[300] == fault
-    # held at zero for hold_s, then back (ramped) and pressing again
+    # held at zero for hold_s, then back (ramped) and pressing again; after an encoder jump the
+    # position is lost, and the torque stays at zero for the rest of the run
     assert np.all(r.columns["tau_Nm"][300:350] == 0.0)
-    assert r.columns["tau_Nm"][-1] < 0.0
+    if fault is Fault.ENCODER_JUMP:
+        assert np.all(r.columns["tau_Nm"][300:] == 0.0) and len(r.faults) == 1
+    else:
+        assert r.columns["tau_Nm"][-1] < 0.0
     assert np.all(np.isfinite(r.columns["tau_Nm"]))
+
+
+def test_a_lasting_encoder_offset_latches_zero_torque():
+    """The count jumps by 100000 and stays there: one fault, and no torque from a wall 150 rad away."""
+    cfg = DeviceConfig(hand=HandParams())
+    inner = SimulatedDevice(cfg, rng=np.random.default_rng(3), intent=Still(0.5))
+    device = FaultyDevice(inner, {k: Injection.ENCODER_JUMP for k in range(300, 600)})
+    r = HapticLoop(device, cfg, Wall(cfg.simulation.tick_s), LoopParams(shadows=())).run(0.6)
+    assert [f for _, f in r.faults] == [Fault.ENCODER_JUMP]
+    assert np.all(r.columns["tau_Nm"][300:] == 0.0)
+
+
+def test_the_truth_is_taken_at_the_sample_instant():
+    """The recorded true angle is the one the encoder counted: floor(theta N / delta) == counts."""
+    sc = scenario("wall")
+    r = sc.loop().run(1.0)
+    counts = np.floor(r.columns["true_angle_rad"] * 4096 / (2 * math.pi)).astype(np.int64)
+    np.testing.assert_array_equal(counts, r.counts)
+
+
+def test_the_observer_survives_a_non_finite_torque():
+    """A scene's NaN is refused for one tick; the observer's energy stays finite and it goes on."""
+    cfg = DeviceConfig()
+    device = SimulatedDevice(cfg, rng=np.random.default_rng(4))
+    r = HapticLoop(device, cfg, NanScene(cfg.simulation.tick_s), LoopParams(shadows=())).run(0.3)
+    assert np.all(np.isfinite(r.columns["energy_obs_J"]))
+    assert r.columns["energy_obs_J"][-1] != r.columns["energy_obs_J"][101]
+    json.dumps(r.summary(), allow_nan=False)
 
 
 def test_non_finite_command_is_refused():
@@ -286,6 +318,10 @@ def haptics(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
      (["run", "wall", "--rate", "0"], "argument --rate: '0' is not a positive number"),
      (["run", "wall", "--config", "/nonexistent.toml"], "config = '/nonexistent.toml': expected a readable TOML"),
      (["run"], "the following arguments are required: scene"),
+     (["run", "wall", "--seed", "-1"], "argument --seed: '-1' is not a non-negative integer"),
+     (["run", "wall", "--duration", "0.0004"], "duration = 0.0004: expected at least one tick"),
+     (["run", "wall", "--record", "/nonexistent/x.rrd"], "record = '/nonexistent/x.rrd': expected a file in an"),
+     (["velocity-experiment", "--out", "/proc/x"], "out = '/proc/x': expected a directory that can be created"),
      (["fly"], "argument command: invalid choice: 'fly'")],
 )
 def test_command_line_bad_arguments(args, message):

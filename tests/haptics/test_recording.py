@@ -158,6 +158,47 @@ def test_a_torn_last_block_is_salvaged_from_the_sidecar(tmp_path, recorded):
     assert rec.salvaged and rec.ticks == int(sidecar_path(good).read_text().split()[1])
 
 
+def test_offline_reestimation_equals_the_live_estimate_across_faults(tmp_path):
+    """Faulty ticks reset the live estimators; the replay does the same from the recorded fault codes."""
+    from haptics.faults import FaultyDevice, Injection
+
+    loop = scenario("wall").loop(recording=RecordingParams(path=tmp_path / "faults.rrd"))
+    loop.device = FaultyDevice(loop.device, {700: Injection.CURRENT_SATURATED, 1500: Injection.NAN_CURRENT})
+    result = loop.run(2.0)
+    assert len(result.faults) == 2
+    rec = read_recording(tmp_path / "faults.rrd")
+    assert rec.faulty_samples().sum() == 2
+    for name in rec.estimators:
+        assert reestimate(rec, name)["max_abs_difference_from_live_rad_s"] == 0.0
+
+
+KILL_MID_BLOCK = """
+import os, signal, sys
+import haptics.recording as recording
+from haptics.scenarios import scenario
+send = recording.Recorder._send_part
+def part(self, a, b, name):
+    if a == 1000 and name == "signals/speed":  # the second block, half sent
+        os.kill(os.getpid(), signal.SIGKILL)
+    send(self, a, b, name)
+recording.Recorder._send_part = part
+scenario("wall").loop(recording=recording.RecordingParams(path=sys.argv[1])).run(4.0)
+"""
+
+
+def test_a_kill_in_the_middle_of_a_block_reads_back_to_the_last_whole_one(tmp_path):
+    path = tmp_path / "half.rrd"
+    proc = subprocess.run([sys.executable, "-c", KILL_MID_BLOCK, str(path)], capture_output=True, timeout=120)
+    assert proc.returncode == -signal.SIGKILL
+    rec = read_recording(path)
+    assert rec.ticks == 1000  # the first block; the second was cut before its speeds were sent
+    for entity, (ticks, _) in rec.signals.items():
+        if (entity.startswith("signals/") and entity != "signals/torque/contacts") or entity == "samples":
+            np.testing.assert_array_equal(ticks, np.arange(1000))
+    out = reestimate(rec, "encoder-filtered")
+    assert out["max_abs_difference_from_live_rad_s"] == 0.0
+
+
 @pytest.mark.parametrize("content", [b"not a rerun file at all" * 20, b""])
 def test_replay_refuses_a_file_that_is_not_a_recording(tmp_path, content):
     path = tmp_path / "bad.rrd"
