@@ -15,7 +15,11 @@ from estimation.errors import ConfigError, HapticsError
 from estimation.filtered_difference import EncoderFiltered, EncoderFilteredParams
 from estimation.filters import LowPass
 from estimation.finite_difference import EncoderDifference
+from estimation.foaw import Foaw, FoawParams
 from estimation.fused import Fused, FusedParams
+from estimation.kalman import KalmanCA, KalmanCAParams, KalmanCV, KalmanCVParams
+from estimation.least_squares import LeastSquares, LeastSquaresParams
+from estimation.levant import Levant, LevantParams
 from estimation.registry import REGISTRY, estimator_names, make_estimator
 from estimation.sample import STATUS_CURRENT_SATURATED, STATUS_VOLTAGE_SATURATED, Sample, SampleBlock
 from estimation.time_stamp import TimeStamp, TimeStampParams
@@ -36,9 +40,19 @@ __all__ = [
     "EncoderWindowParams",
     "Estimator",
     "EstimatorSetup",
+    "Foaw",
+    "FoawParams",
     "Fused",
     "FusedParams",
     "HapticsError",
+    "KalmanCA",
+    "KalmanCAParams",
+    "KalmanCV",
+    "KalmanCVParams",
+    "LeastSquares",
+    "LeastSquaresParams",
+    "Levant",
+    "LevantParams",
     "LowPass",
     "Sample",
     "SampleBlock",

@@ -26,19 +26,21 @@ grows from 1 while the window is accepted, stops at the first rejected one, and 
 the slope of the last accepted window; ``n = 1`` is always accepted (both of its samples are on
 either line). Before two samples exist the output is 0.
 
-The arithmetic is on integer counts, ``nb = noise_bound_counts``:
+The arithmetic is on counts, ``nb = noise_bound_counts``:
 
 * end-fit: with ``s_j = c[k] - c[k-j]`` the test of sample ``j`` is ``|j s_n / n - s_j| <= nb``,
   i.e. the slope ``s_n / n`` (counts per tick) lies in ``[(s_j - nb) / j, (s_j + nb) / j]``. The
   intersection of these intervals over the interior ``j < n`` is narrowed as ``n`` grows, so an
-  update costs O(N) rather than the O(N^2) of testing every sample of every window. The
+  update costs O(N) rather than the O(N^2) of testing every sample of every window. The counts
+  are held as floats (exact below 2^53; float-only arithmetic is the faster in CPython) and the
   divisions are correctly rounded, which keeps the order of these small rationals: the float
-  tests are the exact ones for integer counts and a dyadic ``nb`` such as 0.5.
+  tests are the exact ones for a dyadic ``nb`` such as the default 0.5, ties included.
 * best-fit: with ``u_i = c[k-i] - c[k]``, ``S0 = sum u_i``, ``S1 = sum (n - 2i) u_i`` and
   ``A = n (n+1) (n+2)``, the residual of sample ``i`` times ``A`` is the integer
-  ``A u_i + 6 S1 i - (n (n+2) S0 + 3 n S1)``, tested against ``nb A``. ``S0`` and ``S1`` are
-  updated in O(1) as ``n`` grows, but every sample is tested again for every window: O(N^2)
-  per update at worst (a straight, accepted run).
+  ``A u_i + 6 S1 i - (n (n+2) S0 + 3 n S1)``, tested against ``floor(nb A)`` (exact). ``S0`` and
+  ``S1`` are updated in O(1) as ``n`` grows, but every sample is tested again for every window:
+  O(N^2) per update at worst (a straight run, every window accepted): 5 to 20 times the
+  end-fit's cost at N = 16.
 
 The estimate is ``delta / T`` times a slope in counts per tick: on a ramp of whole counts it is
 the finite difference's number bit for bit.
@@ -48,6 +50,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from fractions import Fraction
+from itertools import islice
 
 from estimation import checks
 from estimation.base import Estimator, EstimatorSetup
@@ -93,21 +97,25 @@ class Foaw(Estimator):
         self.params = params or FoawParams()
         p = self.params
         n_max = p.window_max
+        size = n_max + 1
         self._n_max = n_max
-        self._size = n_max + 1
+        self._size = size
         self._nb = float(p.noise_bound_counts)
         self._best = p.fit == "best"
         self._scale = setup.rad_per_count / setup.dt_s
         # the last N + 1 counts, written twice (at pos and pos + N + 1) so that the sample n
-        # ticks back is buf[pos + N + 1 - n] with no wrap-around
-        self._buf = [0] * (2 * self._size)
-        # best-fit: u_i = c[k-i] - c[k], and per n the integers A = n(n+1)(n+2), n(n+2), 3n
-        # and the tolerance nb A
-        self._u = [0] * self._size
-        self._a = [n * (n + 1) * (n + 2) for n in range(self._size)]
-        self._b = [n * (n + 2) for n in range(self._size)]
-        self._tol = [self._nb * a for a in self._a]
-        self._ranges = [range(n + 1) for n in range(self._size)]
+        # ticks back is buf[pos + N + 1 - n], with no wrap-around; floats for the end-fit
+        # (exact integers below 2^53, and float-only arithmetic is the faster in CPython),
+        # ints for the best-fit's integer tests
+        self._buf: list[float] | list[int] = [0] * (2 * size) if self._best else [0.0] * (2 * size)
+        # end-fit: per number m of earlier samples, the windows n = 2..m as (n, n - 1, n)
+        self._steps = [[(n, float(n - 1), float(n)) for n in range(2, m + 1)] for m in range(size)]
+        # best-fit: u_i = c[k-i] - c[k] (u_0 = 0), and per n the integers A = n(n+1)(n+2),
+        # n(n+2) and floor(nb A), the exact integer tolerance of the integer residuals
+        self._u = [0] * size
+        self._a = [n * (n + 1) * (n + 2) for n in range(size)]
+        self._b = [n * (n + 2) for n in range(size)]
+        self._tol = [math.floor(Fraction(self._nb) * a) for a in self._a]
         self.reset()
 
     def reset(self) -> None:
@@ -115,7 +123,9 @@ class Foaw(Estimator):
         self._seen = 0  # earlier samples held, saturating at N
 
     def update(self, sample: Sample) -> float:
-        c = sample.counts
+        if self._best:
+            return self._update_best(sample.counts)
+        c = float(sample.counts)
         buf = self._buf
         pos = self._pos
         top = pos + self._size
@@ -127,18 +137,15 @@ class Foaw(Estimator):
             self._seen = m + 1
         if m == 0:
             return 0.0
-        if self._best:
-            return self._scale * self._best_fit(c, top, m)
         nb = self._nb
         # n = 1: b_1 = (y[k] - y[k-1]) / T, always accepted
         s = c - buf[top - 1]
-        slope = float(s)
+        slope = s
         lo = -math.inf
         hi = math.inf
-        for n in range(2, m + 1):
-            # interior sample j = n - 1 must be within nb of the line:
+        for n, j, nf in self._steps[m]:
+            # the interior sample j = n - 1 joins the test:
             # (s_j - nb) / j <= s_n / n <= (s_j + nb) / j
-            j = n - 1
             bound = (s - nb) / j
             if bound > lo:
                 lo = bound
@@ -147,40 +154,53 @@ class Foaw(Estimator):
                 hi = bound
             s = c - buf[top - n]
             # b_n = (y[k] - y[k-n]) / (n T), in counts per tick
-            b = s / n
+            b = s / nf
             if b < lo or b > hi:
                 break
             slope = b
         return self._scale * slope
 
-    def _best_fit(self, c: int, top: int, m: int) -> float:
-        """Slope in counts per tick of the last accepted least-squares window."""
+    def _update_best(self, c: int) -> float:
         buf = self._buf
+        pos = self._pos
+        top = pos + self._size
+        buf[pos] = c
+        buf[top] = c
+        self._pos = pos + 1 if pos < self._n_max else 0
+        m = self._seen
+        if m < self._n_max:
+            self._seen = m + 1
+        if m == 0:
+            return 0.0
         u = self._u
         # n = 1: the line through two samples, slope c[k] - c[k-1], always accepted
         x = buf[top - 1] - c
         u[1] = x
-        s0 = x  # S0 = sum_{i=0..n} u_i (u_0 = 0)
+        s0 = x  # S0 = sum_{i=0..n} u_i
         w = x  # W = sum_{i=0..n} i u_i
         slope = float(-x)
-        a_of, b_of, tol_of, ranges = self._a, self._b, self._tol, self._ranges
+        a_of = self._a
+        b_of = self._b
+        tol_of = self._tol
         for n in range(2, m + 1):
             x = buf[top - n] - c
             u[n] = x
             s0 += x
             w += n * x
-            # S1 = sum (n - 2i) u_i = n S0 - 2 W; b_n = 6 S1 / (n (n+1) (n+2)) counts per tick
+            # S1 = sum (n - 2i) u_i = n S0 - 2 W; b_n = 6 S1 / A counts per tick, A = n (n+1) (n+2)
             s1 = n * s0 - 2 * w
             a = a_of[n]
             g = 6 * s1
-            # A e_i = A u_i + 6 S1 i - (n (n+2) S0 + 3 n S1), |A e_i| <= nb A
+            # A e_i = A u_i + 6 S1 i - (n (n+2) S0 + 3 n S1), accepted if |A e_i| <= nb A
             k = b_of[n] * s0 + 3 * n * s1
             tol = tol_of[n]
             lo = k - tol
             hi = k + tol
-            for i in ranges[n]:
-                r = a * u[i] + g * i
+            gi = 0
+            for ui in islice(u, n + 1):
+                r = a * ui + gi
                 if r < lo or r > hi:
-                    return slope
+                    return self._scale * slope
+                gi += g
             slope = g / a
-        return slope
+        return self._scale * slope

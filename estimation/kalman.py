@@ -19,9 +19,12 @@ counts_per_rev``). The state moves by ``x[k+1] = F x[k] + w[k]``, ``w`` of covar
       Q = q [[T^5/20, T^4/8, T^3/6], [T^4/8, T^3/3, T^2/2], [T^3/6, T^2/2, T]]
 
 Each tick: predict ``x = F x``, ``P = F P F^T + Q``; then with ``S = P00 + R`` and
-``K = P[:, 0] / S``, correct ``x += K (y - x0)``, ``P -= K S K^T`` (so ``P0j *= R / S``,
-``Pij -= Ki P0j``). This is the full time-varying filter, written out in Python floats on the
-unique entries of the symmetric covariance; the output is the speed state.
+``K = P[:, 0] / S``, correct ``x += K (y - x0)`` and ``P -= K S K^T``, that is ``P0j = Kj R``
+and ``Pij -= Ki P0j`` for ``i, j >= 1``. This is the full time-varying filter, written out in
+Python floats on the unique entries of the symmetric covariance; the output is the speed.
+It runs in counts and ticks (``T = 1``, ``R = 1/12 count^2``, ``q`` scaled by ``T^3 / delta^2``
+or ``T^5 / delta^2``), which saves the multiplications by ``T``; the speed state is scaled by
+``delta / T`` on output.
 
 Initialisation: at the first sample ``x = [y[0], 0, (0)]`` and ``P = diag(R, 1e3^2, (1e5^2))``:
 the angle is the measurement, and the speed (1000 rad/s, about 10^4 rpm) and acceleration
@@ -103,15 +106,17 @@ class KalmanCV(Estimator):
     def __init__(self, setup: EstimatorSetup, params: KalmanCVParams | None = None) -> None:
         super().__init__(setup)
         self.params = params or KalmanCVParams()
-        q = self.params.process_noise_rad2_s3
         t = setup.dt_s
-        self._scale = setup.rad_per_count
-        self._t = t
-        self._r = setup.rad_per_count ** 2 / 12.0
-        # Q = q [[T^3/3, T^2/2], [T^2/2, T]]
-        self._q00 = q * t ** 3 / 3.0
-        self._q01 = q * t ** 2 / 2.0
-        self._q11 = q * t
+        delta = setup.rad_per_count
+        # in counts and ticks: q' = q T^3 / delta^2 counts^2/tick^3, R = 1/12 counts^2
+        q = self.params.process_noise_rad2_s3 * t ** 3 / delta ** 2
+        self._scale = delta / t
+        self._r = 1.0 / 12.0
+        # Q = q [[T^3/3, T^2/2], [T^2/2, T]], T = 1
+        self._q00 = q / 3.0
+        self._q01 = q / 2.0
+        self._q11 = q
+        self._p11_0 = (SPEED_STD0_RAD_S / self._scale) ** 2
         self.reset()
 
     def reset(self) -> None:
@@ -120,41 +125,38 @@ class KalmanCV(Estimator):
         self._started = False
 
     def update(self, sample: Sample) -> float:
-        y = self._scale * sample.counts
+        y = sample.counts
         if not self._started:
             # x = [y0, 0], P = diag(R, sigma_w0^2)
-            self._x0 = y
+            self._x0 = float(y)
             self._x1 = 0.0
             self._p00 = self._r
             self._p01 = 0.0
-            self._p11 = SPEED_STD0_RAD_S ** 2
+            self._p11 = self._p11_0
             self._started = True
             return 0.0
-        t = self._t
         x1 = self._x1
         p01 = self._p01
         p11 = self._p11
         # x = F x
-        x0 = self._x0 + t * x1
+        x0 = self._x0 + x1
         # P = F P F^T + Q
-        p00 = self._p00 + t * (2.0 * p01 + t * p11) + self._q00
-        p01 = p01 + t * p11 + self._q01
-        p11 = p11 + self._q11
+        p00 = self._p00 + p01 + p01 + p11 + self._q00
+        p01 = p01 + p11 + self._q01
         # S = P00 + R, K = P[:, 0] / S
         r = self._r
-        s = p00 + r
-        k0 = p00 / s
-        k1 = p01 / s
+        inv_s = 1.0 / (p00 + r)
+        k0 = p00 * inv_s
+        k1 = p01 * inv_s
         # x += K (y - H x)
         e = y - x0
         self._x0 = x0 + k0 * e
         self._x1 = x1 = x1 + k1 * e
-        # P -= K S K^T: P11 -= K1 P01; P0j *= R / S
-        self._p11 = p11 - k1 * p01
-        g = r / s
-        self._p00 = p00 * g
-        self._p01 = p01 * g
-        return x1
+        # P -= K S K^T: P11 -= K1 P01 (P11 with its Q); P0j = Pj0 R / S = Kj R
+        self._p11 = p11 + self._q11 - k1 * p01
+        self._p00 = k0 * r
+        self._p01 = k1 * r
+        return self._scale * x1
 
 
 class KalmanCA(Estimator):
@@ -166,19 +168,21 @@ class KalmanCA(Estimator):
     def __init__(self, setup: EstimatorSetup, params: KalmanCAParams | None = None) -> None:
         super().__init__(setup)
         self.params = params or KalmanCAParams()
-        q = self.params.process_noise_rad2_s5
         t = setup.dt_s
-        self._scale = setup.rad_per_count
-        self._t = t
-        self._h = t * t / 2.0
-        self._r = setup.rad_per_count ** 2 / 12.0
-        # Q = q [[T^5/20, T^4/8, T^3/6], [T^4/8, T^3/3, T^2/2], [T^3/6, T^2/2, T]]
-        self._q00 = q * t ** 5 / 20.0
-        self._q01 = q * t ** 4 / 8.0
-        self._q02 = q * t ** 3 / 6.0
-        self._q11 = q * t ** 3 / 3.0
-        self._q12 = q * t ** 2 / 2.0
-        self._q22 = q * t
+        delta = setup.rad_per_count
+        # in counts and ticks: q' = q T^5 / delta^2 counts^2/tick^5, R = 1/12 counts^2
+        q = self.params.process_noise_rad2_s5 * t ** 5 / delta ** 2
+        self._scale = delta / t
+        self._r = 1.0 / 12.0
+        # Q = q [[T^5/20, T^4/8, T^3/6], [T^4/8, T^3/3, T^2/2], [T^3/6, T^2/2, T]], T = 1
+        self._q00 = q / 20.0
+        self._q01 = q / 8.0
+        self._q02 = q / 6.0
+        self._q11 = q / 3.0
+        self._q12 = q / 2.0
+        self._q22 = q
+        self._p11_0 = (SPEED_STD0_RAD_S * t / delta) ** 2
+        self._p22_0 = (ACCEL_STD0_RAD_S2 * t * t / delta) ** 2
         self.reset()
 
     def reset(self) -> None:
@@ -187,19 +191,17 @@ class KalmanCA(Estimator):
         self._started = False
 
     def update(self, sample: Sample) -> float:
-        y = self._scale * sample.counts
+        y = sample.counts
         if not self._started:
             # x = [y0, 0, 0], P = diag(R, sigma_w0^2, sigma_a0^2)
-            self._x0 = y
+            self._x0 = float(y)
             self._x1 = self._x2 = 0.0
             self._p00 = self._r
             self._p01 = self._p02 = self._p12 = 0.0
-            self._p11 = SPEED_STD0_RAD_S ** 2
-            self._p22 = ACCEL_STD0_RAD_S2 ** 2
+            self._p11 = self._p11_0
+            self._p22 = self._p22_0
             self._started = True
             return 0.0
-        t = self._t
-        h = self._h
         x1 = self._x1
         x2 = self._x2
         p01 = self._p01
@@ -207,37 +209,35 @@ class KalmanCA(Estimator):
         p11 = self._p11
         p12 = self._p12
         p22 = self._p22
-        # x = F x
-        x0 = self._x0 + t * x1 + h * x2
-        x1 = x1 + t * x2
-        # F P (the rows needed), then (F P) F^T + Q
-        a00 = self._p00 + t * p01 + h * p02
-        a01 = p01 + t * p11 + h * p12
-        a02 = p02 + t * p12 + h * p22
-        a11 = p11 + t * p12
-        a12 = p12 + t * p22
-        p00 = a00 + t * a01 + h * a02 + self._q00
-        p01 = a01 + t * a02 + self._q01
+        # x = F x, F = [[1, 1, 1/2], [0, 1, 1], [0, 0, 1]]
+        x0 = self._x0 + x1 + 0.5 * x2
+        x1 = x1 + x2
+        # A = F P (the entries needed), then P = A F^T + Q
+        a01 = p01 + p11 + 0.5 * p12
+        a02 = p02 + p12 + 0.5 * p22
+        a12 = p12 + p22
+        p00 = self._p00 + p01 + 0.5 * p02 + a01 + 0.5 * a02 + self._q00
+        p01 = a01 + a02 + self._q01
         p02 = a02 + self._q02
-        p11 = a11 + t * a12 + self._q11
+        p11 = p11 + p12 + a12 + self._q11
         p12 = a12 + self._q12
         p22 = p22 + self._q22
         # S = P00 + R, K = P[:, 0] / S
         r = self._r
-        s = p00 + r
-        k1 = p01 / s
-        k2 = p02 / s
+        inv_s = 1.0 / (p00 + r)
+        k0 = p00 * inv_s
+        k1 = p01 * inv_s
+        k2 = p02 * inv_s
         # x += K (y - H x)
         e = y - x0
-        self._x0 = x0 + (p00 / s) * e
+        self._x0 = x0 + k0 * e
         self._x1 = x1 = x1 + k1 * e
         self._x2 = x2 + k2 * e
-        # P -= K S K^T: Pij -= Ki P0j for i, j >= 1; P0j *= R / S
+        # P -= K S K^T: Pij -= Ki P0j for i, j >= 1; P0j = Pj0 R / S = Kj R
         self._p11 = p11 - k1 * p01
         self._p12 = p12 - k1 * p02
         self._p22 = p22 - k2 * p02
-        g = r / s
-        self._p00 = p00 * g
-        self._p01 = p01 * g
-        self._p02 = p02 * g
-        return x1
+        self._p00 = k0 * r
+        self._p01 = k1 * r
+        self._p02 = k2 * r
+        return self._scale * x1

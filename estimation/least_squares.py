@@ -12,7 +12,9 @@ its derivative at the newest sample is the estimate. With ``V[i, r] = (-i)^r`` t
 
 Degree 1 gives ``h_i = 6 (L - 1 - 2i) / (L (L^2 - 1))``: the slope of the regression line, which
 on a parabola of acceleration ``a`` lags by exactly ``a (L - 1) T / 2`` (the speed at the
-window's centre). Degree 2 is exact on a parabola, at about ``(2 L^2 ...)`` more noise.
+window's centre, 7 ms at the default L = 15). Degree 2 is exact on a parabola, at about four
+times the noise of degree 1 (3.8 at L = 15: 0.10 against 0.026 rad/s rms for white noise of
+variance delta^2 / 12 at 1 kHz and 4096 counts/rev).
 
 Choices made here:
 
@@ -153,11 +155,12 @@ class LeastSquares(Estimator):
         s1 = self._s1
         if self._quadratic:
             # S2' = S2 + 2 S1 + S0 - L^2 c[k-L]
-            self._s2 = s2 = self._s2 + 2 * s1 + s0 - self._len2 * old
-        # S1' = S1 + S0 - L c[k-L];  S0' = S0 + c[k] - c[k-L]
+            self._s2 = s2 = self._s2 + s1 + s1 + s0 - self._len2 * old
+            # S1' = S1 + S0 - L c[k-L];  S0' = S0 + c[k] - c[k-L]
+            self._s1 = s1 = s1 + s0 - length * old
+            self._s0 = s0 = s0 + c - old
+            # w = delta / T * (G0 S0 + G1 S1 + G2 S2) / D
+            return self._scale * ((g0 * s0 + g1 * s1 + g2 * s2) / d)
         self._s1 = s1 = s1 + s0 - length * old
         self._s0 = s0 = s0 + c - old
-        # w = delta / T * (G0 S0 + G1 S1 + G2 S2) / D
-        if self._quadratic:
-            return self._scale * ((g0 * s0 + g1 * s1 + g2 * s2) / d)
         return self._scale * ((g0 * s0 + g1 * s1) / d)

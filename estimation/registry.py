@@ -10,7 +10,11 @@ from estimation.current_model import CurrentModel
 from estimation.errors import ConfigError
 from estimation.filtered_difference import EncoderFiltered
 from estimation.finite_difference import EncoderDifference
+from estimation.foaw import Foaw
 from estimation.fused import Fused
+from estimation.kalman import KalmanCA, KalmanCV
+from estimation.least_squares import LeastSquares
+from estimation.levant import Levant
 from estimation.time_stamp import TimeStamp
 from estimation.windowed_difference import EncoderWindow
 
@@ -19,7 +23,8 @@ __all__ = ["REGISTRY", "estimator_names", "make_estimator"]
 #: Every registered estimator class by its name.
 REGISTRY: dict[str, type[Estimator]] = {
     cls.name: cls
-    for cls in (CurrentModel, CurrentIntegral, EncoderDifference, EncoderFiltered, EncoderWindow, TimeStamp, Fused)
+    for cls in (CurrentModel, CurrentIntegral, EncoderDifference, EncoderFiltered, EncoderWindow, Foaw, Levant,
+                KalmanCV, KalmanCA, LeastSquares, TimeStamp, Fused)
 }
 
 
