@@ -169,36 +169,29 @@ class VelocityResult:
         }
 
     def table(self) -> str:
-        """The results as a text table: bias % (standard error) / noise rad/s per estimator."""
+        """The results as text: one row per estimator, one column per held speed (bias % and
+        noise rad/s), then its lowest resolved speed and its error and delay on each sinusoid.
+        ``results.json`` (``--json``) has every number, with the biases' standard errors."""
         labels = self.labels()
-        width = max(24, *(len(x) + 2 for x in labels))
-        head = f"{'speed rev/s':>11} {'true rad/s':>10} " + "".join(f"{x:>{width}}" for x in labels)
-        lines = ["bias % (its standard error) / noise rms rad/s, per estimator and held speed", head]
-        for row in self.held:
-            cells = "".join(
-                f"{_bias_cell(row['estimators'][x]):>{width - 9}} /{row['estimators'][x]['noise_rad_s']:>7.3f}"
-                for x in labels)
-            lines.append(f"{row['target_rev_s']:>11.3g} {row['mean_rad_s']:>10.3f} {cells}")
-        lowest = "".join(f"{_fmt_speed(self.lowest_resolved_rev_s[x]):>{width}}" for x in labels)
-        lines.append(f"{'lowest resolved':>22} {lowest}")
+        name_w = max(len(x) for x in labels) + 2
+        speeds = "".join(f"{format(r['target_rev_s'], 'g') + ' rev/s':>15}" for r in self.held)
+        sines = "".join(f"{'sine ' + format(r['frequency_Hz'], 'g') + ' Hz':>16}" for r in self.sine)
+        lines = ["held speeds: bias % / noise rms rad/s; lowest resolved speed; sinusoids: rms error rad/s / delay ms",
+                 f"{'estimator':<{name_w}}{speeds}{'lowest':>12}{sines}"]
+        for x in labels:
+            cells = "".join(f"{r['estimators'][x]['bias_pct']:>+8.2f}/{r['estimators'][x]['noise_rad_s']:<6.3f}"
+                            for r in self.held)
+            sine = "".join(f"{r['estimators'][x]['rms_error_rad_s']:>9.2f}/{r['estimators'][x]['delay_ms']:<6.2f}"
+                           for r in self.sine)
+            lines.append(f"{x:<{name_w}}{cells}{_fmt_speed(self.lowest_resolved_rev_s[x]):>12}{sine}")
         e = self.experiment
-        lines.append(f"(resolved: |bias| <= {e.bias_limit_pct:g} % and noise <= {e.noise_limit_pct:g} % "
-                     "of the speed at that and every faster held speed)")
-        for row in self.sine:
-            cells = "".join(
-                f"{row['estimators'][x]['rms_error_rad_s']:>{width - 9}.2f} /{row['estimators'][x]['delay_ms']:>5.2f}ms"
-                for x in labels)
-            lines.append(f"{'sine ' + format(row['frequency_Hz'], 'g') + ' Hz':>22} {cells}")
-        lines.append("(sine: rms error rad/s / delay)")
+        lines.append(f"(resolved: |bias| <= {e.bias_limit_pct:g} % and noise <= {e.noise_limit_pct:g} % of the "
+                     "speed at that and every faster held speed; true speeds and standard errors in results.json)")
         return "\n".join(lines)
 
 
-def _bias_cell(stats: dict[str, float]) -> str:
-    return f"{stats['bias_pct']:+.2f} ({stats['bias_se_pct']:.2f})"
-
-
 def _fmt_speed(value: float | None) -> str:
-    return "none" if value is None else f"{value:g} rev/s"
+    return "none" if value is None else f"{value:g}"
 
 
 def _params_json(params: Any) -> dict[str, Any] | None:

@@ -21,6 +21,13 @@ _COLORS = {
     "encoder-filtered": "tab:orange",
     "encoder-window": "tab:purple",
     "current-R+10%": "tab:brown",
+    "foaw": "tab:olive",
+    "levant": "tab:pink",
+    "kalman-cv": "gold",
+    "kalman-ca": "teal",
+    "least-squares": "navy",
+    "time-stamp": "maroon",
+    "fused": "lime",
 }
 
 
