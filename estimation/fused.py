@@ -127,9 +127,9 @@ class Fused(Estimator):
         gain = steady_gain(phi, h, q, r)
         # x[k] = A x[k-1] + B u + G z[k], the predict-correct of the steady filter in one step
         correct = np.eye(4) - gain @ h
-        self._A = (correct @ phi).tolist()
-        self._B = (correct @ gamma[:, 0]).tolist()
-        self._G = gain.tolist()
+        self._A = tuple(tuple(row) for row in (correct @ phi).tolist())
+        self._B = tuple((correct @ gamma[:, 0]).tolist())
+        self._G = tuple(tuple(row) for row in gain.tolist())
         self._delta = setup.rad_per_count
         self._K, self._inv_K, self._L_over_T, self._R0 = K, 1.0 / K, L / T, R
         self._adapt = p.adapt_resistance
@@ -141,7 +141,7 @@ class Fused(Estimator):
         self.reset()
 
     def reset(self) -> None:
-        self._x = [0.0, 0.0, 0.0, 0.0]
+        self._x0 = self._x1 = self._x2 = self._x3 = 0.0
         self._started = False
         self._i_prev = 0.0
         self._i_f = 0.0
@@ -155,27 +155,31 @@ class Fused(Estimator):
         if not self._started:
             self._started = True
             self._i_prev = self._i_f = i
-            self._x = [theta_enc, 0.0, 0.0, 0.0]
+            self._x0 = theta_enc
             return 0.0
         # z2 = (V - R_hat i - L di/dt) / K
         z2 = (sample.voltage_V - self.resistance_ohm * i - self._L_over_T * (i - self._i_prev)) * self._inv_K
         # u = K (i[k-1] + i[k]) / 2
         u = 0.5 * self._K * (i + self._i_prev)
         self._i_prev = i
-        x0, x1, x2, x3 = self._x
-        A, B, G = self._A, self._B, self._G
-        # x = A x + B u + G z
-        self._x = [A[r][0] * x0 + A[r][1] * x1 + A[r][2] * x2 + A[r][3] * x3 + B[r] * u
-                   + G[r][0] * theta_enc + G[r][1] * z2 for r in range(4)]
+        x0, x1, x2, x3 = self._x0, self._x1, self._x2, self._x3
+        (a00, a01, a02, a03), (a10, a11, a12, a13), (a20, a21, a22, a23), (a30, a31, a32, a33) = self._A
+        b0, b1, b2, b3 = self._B
+        (g00, g01), (g10, g11), (g20, g21), (g30, g31) = self._G
+        # x = A x + B u + G z  (the steady filter's predict and correct in one step)
+        self._x0 = a00 * x0 + a01 * x1 + a02 * x2 + a03 * x3 + b0 * u + g00 * theta_enc + g01 * z2
+        self._x1 = a10 * x0 + a11 * x1 + a12 * x2 + a13 * x3 + b1 * u + g10 * theta_enc + g11 * z2
+        self._x2 = a20 * x0 + a21 * x1 + a22 * x2 + a23 * x3 + b2 * u + g20 * theta_enc + g21 * z2
+        self._x3 = a30 * x0 + a31 * x1 + a32 * x2 + a33 * x3 + b3 * u + g30 * theta_enc + g31 * z2
         if self._adapt:
             self._adapt_resistance(i)
-        return self._x[1]
+        return self._x1
 
     def _adapt_resistance(self, i: float) -> None:
         # y = beta + (R_hat - R0) i_f / K = (R - R0) i_f / K + c, regressor (i_f / K, 1)
         self._i_f += self._a_i * (i - self._i_f)
         f0 = self._i_f * self._inv_K
-        y = self._x[3] + (self.resistance_ohm - self._R0) * f0
+        y = self._x3 + (self.resistance_ohm - self._R0) * f0
         p00, p01, p11, lam = self._p00, self._p01, self._p11, self._lam
         # recursive least squares with forgetting lambda
         pf0, pf1 = p00 * f0 + p01, p01 * f0 + p11
