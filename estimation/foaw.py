@@ -126,17 +126,10 @@ class Foaw(Estimator):
         if self._best:
             return self._update_best(sample.counts)
         c = float(sample.counts)
-        buf = self._buf
-        pos = self._pos
-        top = pos + self._size
-        buf[pos] = c
-        buf[top] = c
-        self._pos = pos + 1 if pos < self._n_max else 0
-        m = self._seen
-        if m < self._n_max:
-            self._seen = m + 1
+        top, m = self._push(c)
         if m == 0:
             return 0.0
+        buf = self._buf
         nb = self._nb
         # n = 1: b_1 = (y[k] - y[k-1]) / T, always accepted
         s = c - buf[top - 1]
@@ -160,7 +153,9 @@ class Foaw(Estimator):
             slope = b
         return self._scale * slope
 
-    def _update_best(self, c: int) -> float:
+    def _push(self, c: float) -> tuple[int, int]:
+        """Store the newest count (twice: the ring is read without wrapping); returns the index
+        of the newest one and how many samples came before it."""
         buf = self._buf
         pos = self._pos
         top = pos + self._size
@@ -170,8 +165,13 @@ class Foaw(Estimator):
         m = self._seen
         if m < self._n_max:
             self._seen = m + 1
+        return top, m
+
+    def _update_best(self, c: int) -> float:
+        top, m = self._push(c)
         if m == 0:
             return 0.0
+        buf = self._buf
         u = self._u
         # n = 1: the line through two samples, slope c[k] - c[k-1], always accepted
         x = buf[top - 1] - c
