@@ -69,11 +69,14 @@ class Variant:
 
 
 def default_variants() -> tuple[Variant, ...]:
-    """Every registered estimator at its defaults; method 1 without its low-pass; and method 1
-    believing R 10 % high (copper 25 K warmer than when it was measured)."""
+    """Every registered estimator at its defaults; method 1 without its low-pass; method 1
+    believing R 10 % high (copper 25 K warmer than when it was measured); and the fused
+    estimator believing R 20 % low and 20 % high."""
     return (*(Variant(name, name) for name in REGISTRY),
             Variant("current-raw", "current", CurrentModelParams(cutoff_Hz=None)),
-            Variant("current-R+10%", "current", resistance_factor=1.1))
+            Variant("current-R+10%", "current", resistance_factor=1.1),
+            Variant("fused-R-20%", "fused", resistance_factor=0.8),
+            Variant("fused-R+20%", "fused", resistance_factor=1.2))
 
 
 @dataclass(frozen=True, kw_only=True)

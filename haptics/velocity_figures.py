@@ -28,6 +28,8 @@ _COLORS = {
     "least-squares": "navy",
     "time-stamp": "maroon",
     "fused": "lime",
+    "fused-R-20%": "yellowgreen",
+    "fused-R+20%": "darkgreen",
 }
 
 
