@@ -106,10 +106,20 @@ def start_recording(path: Path) -> subprocess.Popen:
     return proc
 
 
+def wait_for_block(path: Path, timeout: float = 30.0) -> None:
+    """Until the recording's first block is complete (its sidecar exists), so the test does not
+    depend on how fast a loaded machine runs the loop."""
+    deadline = time.monotonic() + timeout
+    while not sidecar_path(path).exists():
+        assert time.monotonic() < deadline, "no block completed"
+        time.sleep(0.05)
+
+
 def test_sigkill_leaves_a_recording_readable_up_to_its_last_block(tmp_path):
     path = tmp_path / "killed.rrd"
     proc = start_recording(path)
-    time.sleep(2.0)  # about 2000 ticks at 1 kHz: at least one 1 s block is complete
+    wait_for_block(path)
+    time.sleep(0.5)  # mid-way through the second block
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     flushed_ticks = int(sidecar_path(path).read_text().split()[1])
@@ -147,7 +157,7 @@ def test_a_torn_last_block_is_salvaged_from_the_sidecar(tmp_path, recorded):
     # the sidecar a running recording keeps names the last completed block's size
     good = tmp_path / "good_prefix.rrd"
     proc = start_recording(good)
-    time.sleep(1.5)
+    wait_for_block(good)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     size = int(sidecar_path(good).read_text().split()[0])
