@@ -10,7 +10,7 @@ import math
 
 from estimation.errors import ConfigError
 
-__all__ = ["finite", "in_range", "integer_at_least", "non_negative", "nonzero", "positive"]
+__all__ = ["finite", "integer_at_least", "non_negative", "nonzero", "positive"]
 
 
 def finite(key: str, value: object) -> float:
@@ -53,11 +53,3 @@ def integer_at_least(key: str, value: object, minimum: int) -> int:
     if value < minimum:
         raise ConfigError(key, value, f"an integer >= {minimum}")
     return value
-
-
-def in_range(key: str, value: object, low: float, high: float) -> float:
-    """A finite number with ``low <= value <= high``."""
-    v = finite(key, value)
-    if not low <= v <= high:
-        raise ConfigError(key, value, f"a number in [{low}, {high}]")
-    return v
