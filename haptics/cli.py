@@ -225,11 +225,19 @@ def _replay(args: argparse.Namespace) -> int:
                   f"and go to tick {tick} on the tick timeline")
             return 0
         import subprocess
+        import tempfile
 
-        subprocess.Popen([sys.executable, "-m", "rerun", str(args.file)], start_new_session=True)
-        print(f"viewer opened on {args.file}: event {args.event} starts at tick {tick} on the tick timeline "
-              f"(its text line is in the events log)")
+        from haptics.recording import APPLICATION_ID, blueprint
+
+        release = events[args.event]["release_tick"]
+        end = recording.ticks if release < 0 else release
+        layout = Path(tempfile.mkdtemp()) / f"event{args.event}.rbl"
+        blueprint((max(0, tick - 200), end + 200)).save(APPLICATION_ID, layout)
+        subprocess.Popen([sys.executable, "-m", "rerun", str(args.file), str(layout)], start_new_session=True)
+        print(f"viewer opened on {args.file} with ticks {max(0, tick - 200)} to {end + 200} selected: "
+              f"event {args.event} starts at tick {tick}")
         return 0
+
     offline = reestimate(recording, args.estimator) if args.estimator else None
     if args.json:
         print(json.dumps({"file": str(args.file), "properties": recording.run, "events": recording.events,

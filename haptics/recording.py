@@ -52,7 +52,7 @@ from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.safety import Fault
 
-__all__ = ["APPLICATION_ID", "SIGNALS", "Recorder", "RecordingParams", "sidecar_path"]
+__all__ = ["APPLICATION_ID", "SIGNALS", "Recorder", "RecordingParams", "blueprint", "sidecar_path"]
 
 APPLICATION_ID = "haptics"
 
@@ -96,6 +96,30 @@ class RecordingParams:
             raise ConfigError("record", str(path), "a file in an existing directory")
         checks.positive("flush_interval_s", self.flush_interval_s)
         checks.integer_at_least("pose_every", self.pose_every, 1)
+
+
+def blueprint(ticks: tuple[int, int] | None = None) -> rrb.Blueprint:
+    """The layout of a recording: the speed, torque, energy, angle and state plots beside the 3D
+    view of the device and the event log; with ``ticks``, the time panel selects that range."""
+    panel = rrb.TimePanel(timeline="tick") if ticks is None else rrb.TimePanel(
+        timeline="tick", play_state="paused", time_selection=rrb.components.AbsoluteTimeRange(*ticks))
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="signals/speed", name="speed (rad/s)"),
+                rrb.TimeSeriesView(origin="signals/torque", name="torque (N m)"),
+                rrb.TimeSeriesView(origin="signals/energy", name="energy (J)"),
+                rrb.TimeSeriesView(origin="signals/position", name="angle (rad)"),
+                rrb.TimeSeriesView(origin="signals/state", name="passivity, contact, faults"),
+            ),
+            rrb.Vertical(
+                rrb.Spatial3DView(origin="/", contents=["device/**", "scene/**"], name="device"),
+                rrb.TextLogView(origin="events", name="events"),
+            ),
+            column_shares=[3, 2],
+        ),
+        panel,
+    )
 
 
 def sidecar_path(path: Path) -> Path:
@@ -158,23 +182,7 @@ class Recorder:
         rec.log("signals/speed", rr.SeriesLines(names=["true", *estimators]), static=True)
         rec.log("signals/torque/contacts", rr.SeriesPoints(markers=["diamond"], marker_sizes=[6.0]), static=True)
         self._send_geometry()
-        rec.send_blueprint(rrb.Blueprint(
-            rrb.Horizontal(
-                rrb.Vertical(
-                    rrb.TimeSeriesView(origin="signals/speed", name="speed (rad/s)"),
-                    rrb.TimeSeriesView(origin="signals/torque", name="torque (N m)"),
-                    rrb.TimeSeriesView(origin="signals/energy", name="energy (J)"),
-                    rrb.TimeSeriesView(origin="signals/position", name="angle (rad)"),
-                    rrb.TimeSeriesView(origin="signals/state", name="passivity, contact, faults"),
-                ),
-                rrb.Vertical(
-                    rrb.Spatial3DView(origin="/", contents=["device/**", "scene/**"], name="device"),
-                    rrb.TextLogView(origin="events", name="events"),
-                ),
-                column_shares=[3, 2],
-            ),
-            rrb.TimePanel(timeline="tick"),
-        ))
+        rec.send_blueprint(blueprint())
 
     def _send_geometry(self) -> None:
         """Boxes and cylinders of the model: the handle's under ``device/handle``, the rest static."""

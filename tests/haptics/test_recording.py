@@ -61,6 +61,22 @@ def test_recording_reads_back_with_a_footer_and_a_blueprint(recorded):
     assert store.summary()
 
 
+def test_an_event_blueprint_selects_its_ticks(tmp_path):
+    """What replay --event gives the viewer where a display exists: a blueprint file whose time
+    panel selects the event."""
+    from haptics.recording import APPLICATION_ID, blueprint
+
+    path = tmp_path / "event.rbl"
+    blueprint((400, 1600)).save(APPLICATION_ID, path)
+    reader = RrdReader(path)
+    [store] = reader.blueprints()
+    assert store.application_id == "haptics"
+    column = "TimePanelBlueprint:time_selection"
+    batches = [chunk.to_record_batch() for chunk in reader.stream(store=store) if chunk.entity_path == "/time_panel"]
+    selections = [b.column(column).to_pylist() for b in batches if column in b.schema.names]
+    assert selections == [[[{"min": 400, "max": 1600}]]]
+
+
 def test_signals_and_properties_match_the_run(recorded):
     path, result = recorded
     rec = read_recording(path)
