@@ -76,7 +76,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=_positive_float, help="seconds to run (default: the scene's)")
     run.add_argument("--realtime", action="store_true", help="pace ticks to the wall clock (default: lockstep)")
     run.add_argument("--rate", type=_positive_float, help="loop rate in Hz (default: the config's tick, 1000)")
-    run.add_argument("--config", type=Path, help="device TOML file (default: the scene's embedded device)")
+    run.add_argument("--config", type=Path,
+                     help="device TOML file; its sections replace the scene's device's (default: none)")
     run.add_argument("--passivity", choices=("on", "off"), default="on",
                      help="passivity controller (default: %(default)s); the observer always runs")
     run.add_argument("--vehicle-speed", type=_positive_float, default=20.0,
@@ -166,7 +167,7 @@ def _run(args: argparse.Namespace) -> int:
     from haptics.scenarios import scenario
 
     sc = scenario(args.scene, vehicle_speed_m_s=args.vehicle_speed, maneuver=args.maneuver)
-    config = sc.device if args.config is None else load_config(args.config)
+    config = sc.device if args.config is None else load_config(args.config, base=sc.device)
     if args.rate is not None:
         # the same physics step where it fits, never fewer than MIN_SUBSTEPS per tick
         tick = 1.0 / args.rate

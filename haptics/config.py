@@ -1,9 +1,10 @@
 """The device's whole configuration, and its TOML form.
 
-A TOML file has one table per section below. A section left out takes its defaults; a
-section given must hold every key of its dataclass, and no other (so a typo cannot pass
-silently). ``haptics config`` prints the defaults as a complete file to start from. The
-``[hand]`` section is optional: without it no hand holds the handle (a bench test).
+A TOML file has one table per section below. A section left out keeps the base device's (the
+defaults, or for ``haptics run`` the scene's own device); a section given must hold every key of
+its dataclass, and no other (so a typo cannot pass silently). ``haptics config`` prints the
+defaults as a complete file to start from. The ``[hand]`` section is optional: the default
+device has no hand on the handle (a bench test); the scenes of ``haptics run`` bring their own.
 """
 
 from __future__ import annotations
@@ -119,17 +120,18 @@ def _section(name: str, cls: type, table: object) -> Any:
         raise error.with_prefix(name) from None
 
 
-def config_from_dict(data: dict[str, Any]) -> DeviceConfig:
-    """Build a :class:`DeviceConfig` from parsed TOML (see the module docstring)."""
+def config_from_dict(data: dict[str, Any], base: DeviceConfig | None = None) -> DeviceConfig:
+    """Build a :class:`DeviceConfig` from parsed TOML (see the module docstring); the sections
+    left out come from ``base`` (default: the defaults)."""
     for name in data:
         if name not in _SECTION_TYPES:
             raise ConfigError(name, data[name], f"no such section; sections are {', '.join(_SECTION_TYPES)}")
     sections = {name: _section(name, _SECTION_TYPES[name], table) for name, table in data.items()}
-    return DeviceConfig(**sections)
+    return dataclasses.replace(base or DeviceConfig(), **sections)
 
 
-def load_config(path: str | Path) -> DeviceConfig:
-    """Read a TOML file into a :class:`DeviceConfig`.
+def load_config(path: str | Path, base: DeviceConfig | None = None) -> DeviceConfig:
+    """Read a TOML file into a :class:`DeviceConfig`, its missing sections from ``base``.
 
     Raises
     ------
@@ -144,7 +146,7 @@ def load_config(path: str | Path) -> DeviceConfig:
         raise ConfigError("config", str(path), f"a readable TOML file ({error.strerror})") from None
     except tomllib.TOMLDecodeError as error:
         raise ConfigError("config", str(path), f"valid TOML ({error})") from None
-    return config_from_dict(data)
+    return config_from_dict(data, base)
 
 
 def _toml_value(value: object) -> str:

@@ -33,6 +33,14 @@ def test_sections_left_out_take_defaults(tmp_path):
     assert load_config(write(tmp_path, "")) == DeviceConfig()
 
 
+def test_sections_left_out_come_from_the_base(tmp_path):
+    """haptics run keeps its scene's device (its hand, its mechanism) for what the file leaves out."""
+    base = DeviceConfig(hand=HandParams(stiffness_Nm_rad=2.0))
+    path = write(tmp_path, "[encoder]\ncounts_per_rev = 1024\ntimer_resolution_s = 1e-6\n")
+    cfg = load_config(path, base=base)
+    assert cfg.hand == base.hand and cfg.encoder.counts_per_rev == 1024
+
+
 @pytest.mark.parametrize(
     ("section", "key", "value", "expected"),
     [
