@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import gc
 import os
 import platform
 import statistics
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -39,3 +41,18 @@ def format_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
                          for c, (cell, w) in enumerate(zip(cells, widths, strict=True))).rstrip()
 
     return "\n".join([line(header), "  ".join("-" * w for w in widths), *(line(r) for r in rows)])
+
+
+@contextmanager
+def gc_paused(collect: bool = False) -> Iterator[None]:
+    """The garbage collector off inside the block (after a collection, with ``collect``), and
+    back as it was after it."""
+    enabled = gc.isenabled()
+    if collect:
+        gc.collect()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()

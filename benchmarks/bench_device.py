@@ -55,7 +55,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from _common import environment, format_table, iqr
+from _common import environment, format_table, gc_paused, iqr
 
 from haptics import DeviceConfig, DriverParams, HandParams, SimulatedDevice, SpeedHold
 
@@ -113,32 +113,22 @@ def make_cases(seed: int = 0) -> list[Case]:
 def time_device(dev: SimulatedDevice, cmd: list[float], ticks: int) -> int:
     """ns for ``ticks`` calls of ``dev.write(cmd)``, with the garbage collector off."""
     write = dev.write
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():
         t0 = time.perf_counter_ns()
         for _ in range(ticks):
             write(cmd)
         t1 = time.perf_counter_ns()
-    finally:
-        if enabled:
-            gc.enable()
     return t1 - t0
 
 
 def time_floor(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, ticks: int) -> int:
     """ns for ``ticks`` calls of ``mj_step(model, data, nstep=nstep)``, with the garbage collector off."""
     step = mujoco.mj_step
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():
         t0 = time.perf_counter_ns()
         for _ in range(ticks):
             step(model, data, nstep=nstep)
         t1 = time.perf_counter_ns()
-    finally:
-        if enabled:
-            gc.enable()
     return t1 - t0
 
 

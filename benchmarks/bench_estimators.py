@@ -48,7 +48,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from _common import environment, format_table, iqr
+from _common import environment, format_table, gc_paused, iqr
 
 from estimation import REGISTRY, EstimatorSetup, Sample, make_estimator
 
@@ -64,16 +64,11 @@ def bare(sample: Sample) -> float:
 
 def _loop(fn: Callable[[Sample], object], samples: list[Sample]) -> int:
     """Time ``fn(s)`` for every ``s`` of ``samples`` in ns, with the garbage collector off."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():
         t0 = time.perf_counter_ns()
         for s in samples:
             fn(s)
         t1 = time.perf_counter_ns()
-    finally:
-        if enabled:
-            gc.enable()
     return t1 - t0
 
 

@@ -83,7 +83,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from _common import environment, format_table, iqr
+from _common import environment, format_table, gc_paused, iqr
 
 from haptics.device import SimulatedDevice
 from haptics.loop import HapticLoop, LoopParams
@@ -152,17 +152,12 @@ def time_floor(model: mujoco.MjModel, ctrl_seq: list[np.ndarray], nstep: int) ->
     d2 = mujoco.MjData(model)
     ctrl = d2.ctrl
     step = mujoco.mj_step
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():
         t0 = time.perf_counter_ns()
         for c in ctrl_seq:
             ctrl[:] = c
             step(model, d2, nstep=nstep)
         t1 = time.perf_counter_ns()
-    finally:
-        if enabled:
-            gc.enable()
     return t1 - t0, d2
 
 
@@ -199,17 +194,11 @@ def device_variant(commands: np.ndarray, seed: int) -> Variant:
     def timed() -> tuple[int, int, float | None]:
         dev.reset()
         write = dev.write
-        enabled = gc.isenabled()
-        gc.collect()
-        gc.disable()
-        try:
+        with gc_paused(collect=True):
             t0 = time.perf_counter_ns()
             for c in cmds:
                 write(c)
             t1 = time.perf_counter_ns()
-        finally:
-            if enabled:
-                gc.enable()
         return t1 - t0, len(cmds), None
 
     return Variant("device alone", dev, timed, ctrl, end_state, sc.device.simulation.substeps)

@@ -131,7 +131,7 @@ class SimulatedDevice:
         if len(intents) != joints:
             raise ConfigError("intent", len(intents), f"one intent per joint ({joints})")
         self._intents = list(intents)
-        self._mode = config.driver.drive_mode
+        self._voltage_mode = config.driver.drive_mode is DriveMode.VOLTAGE
         self._bridge = PwmBridge(config.driver)
         self._i_limit = config.driver.current_limit_A
         self._vs = config.driver.supply_V
@@ -190,7 +190,7 @@ class SimulatedDevice:
         """Apply ``commands`` over one tick (zero-order hold) and advance the plant to the next."""
         ctrl = self._ctrl
         t_mid = (self.tick + 0.5) * self.dt_s
-        voltage_mode = self._mode is DriveMode.VOLTAGE
+        voltage_mode = self._voltage_mode
         v_start = self.true_voltage
         for j in range(self.n_joints):
             u = float(commands[j])
@@ -219,8 +219,7 @@ class SimulatedDevice:
         ratio = self._ratio
         angle = self._qpos.item(self._qadr[j]) * ratio
         speed = self._qvel.item(self._dadr[j]) * ratio
-        voltage_mode = self._mode is DriveMode.VOLTAGE
-        v = v_start if voltage_mode else self._current_mode_voltage(self._i_cmd[j], speed)
+        v = v_start if self._voltage_mode else self._current_mode_voltage(self._i_cmd[j], speed)
         i_prev = self.true_current[j]
         i = self._act.item(self._actadr[j]) if self._has_L else (v - self._K * speed) / self._R
         angle_prev = self.true_motor_angle[j]

@@ -40,7 +40,7 @@ from estimation import Estimator, Sample, estimator_names, make_estimator
 from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.contacts import ContactTracker
-from haptics.driver import DriveMode
+from haptics.driver import DriveMode, clip
 from haptics.pacing import Pacer, timing_summary
 from haptics.passivity import PassivityController, PassivityParams
 from haptics.safety import Fault, SafetyParams, SafetySupervisor
@@ -363,7 +363,7 @@ class HapticLoop:
                 current = tau * inv_ratio_K
                 if voltage_mode:
                     v = R * current + K * values[0]
-                    command[0] = supply if v > supply else (-supply if v < -supply else v)
+                    command[0] = clip(v, supply)
                 else:
                     command[0] = current
                 device.write(command)

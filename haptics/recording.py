@@ -258,7 +258,7 @@ class Recorder:
     def _send_part(self, a: int, b: int, part: str) -> None:
         rec = self.rec
         ticks = np.arange(a, b)
-        index = [rr.TimeColumn("tick", sequence=ticks), rr.TimeColumn("time", duration=ticks * self.dt_s)]
+        index = self._index(ticks)
         cols = self._columns
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -282,9 +282,7 @@ class Recorder:
                     q = np.zeros((sel.size, 4))
                     q[:, 2] = np.sin(0.5 * angle)
                     q[:, 3] = np.cos(0.5 * angle)
-                    rec.send_columns(part, indexes=[rr.TimeColumn("tick", sequence=sel),
-                                                    rr.TimeColumn("time", duration=sel * self.dt_s)],
-                                     columns=rr.Transform3D.columns(quaternion=q))
+                    rec.send_columns(part, indexes=self._index(sel), columns=rr.Transform3D.columns(quaternion=q))
             elif part == "events":
                 self._send_events()
             else:
@@ -298,6 +296,15 @@ class Recorder:
         temporary.write_text(f"{os.path.getsize(path)} {ticks}\n")
         os.replace(temporary, sidecar)
 
+    def _index(self, ticks: np.ndarray) -> list[rr.TimeColumn]:
+        """The two timelines of a block of rows: the tick, and the time ``tick * dt``."""
+        return [rr.TimeColumn("tick", sequence=ticks), rr.TimeColumn("time", duration=ticks * self.dt_s)]
+
+    def _at(self, tick: int) -> None:
+        """Put the next ``log`` calls at ``tick`` on both timelines."""
+        self.rec.set_time("tick", sequence=tick)
+        self.rec.set_time("time", duration=tick * self.dt_s)
+
     def _send_events(self) -> None:
         rec = self.rec
         events = self._contacts.events
@@ -305,8 +312,7 @@ class Recorder:
             return
         for event in events[self._events_sent:]:
             stats = self._contact_errors(event.onset_tick, event.release_tick or event.onset_tick)
-            rec.set_time("tick", sequence=event.onset_tick)
-            rec.set_time("time", duration=event.onset_tick * self.dt_s)
+            self._at(event.onset_tick)
             values = {k: (-1 if v is None else v) for k, v in event.to_json().items()}
             values.update({f"error_rms.{name}": err for name, err in stats.items()})
             text = (f"contact {event.index}: tick {event.onset_tick}, {event.duration_s:.3f} s, "
@@ -315,8 +321,7 @@ class Recorder:
             rec.log("signals/torque/contacts", rr.Scalars(event.peak_torque_Nm))
         self._events_sent = len(events)
         for tick, fault in self._faults[self._faults_sent:]:
-            rec.set_time("tick", sequence=tick)
-            rec.set_time("time", duration=tick * self.dt_s)
+            self._at(tick)
             rec.log("events/faults", rr.AnyValues(kind=fault.label, code=int(fault)),
                     rr.TextLog(f"fault: {fault.label} at tick {tick}", level="WARN"))
         self._faults_sent = len(self._faults)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import ClassVar
@@ -37,6 +38,12 @@ class Scene(ABC):
     def mjcf(cls) -> str:
         """The text of the scene's MJCF file."""
         return cls.mjcf_path.read_text()
+
+    @staticmethod
+    def turn(model: mujoco.MjModel, body: str, angle_rad: float) -> None:
+        """Turn the named body of ``model`` about the device's axis (z) to ``angle_rad``."""
+        half = 0.5 * angle_rad
+        model.body(body).quat[:] = (math.cos(half), 0.0, 0.0, math.sin(half))
 
     def place(self, model: mujoco.MjModel) -> None:  # noqa: B027 - most scenes have nothing to place
         """Pose the scene's named geometry in a compiled ``model`` to match its parameters."""

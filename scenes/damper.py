@@ -55,8 +55,7 @@ class Damper(Scene):
     def place(self, model: mujoco.MjModel) -> None:
         finite = [x for x in (self._low, self._high) if math.isfinite(x)]
         centre = sum(finite) / len(finite) if finite else 0.0
-        half = 0.5 * centre
-        model.body("region").quat[:] = (math.cos(half), 0.0, 0.0, math.sin(half))
+        self.turn(model, "region", centre)
 
     def reset(self) -> None:
         self.contact_depth_rad = 0.0

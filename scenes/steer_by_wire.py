@@ -160,8 +160,7 @@ class SteerByWire(Scene):
 
     def place(self, model: mujoco.MjModel) -> None:
         for name, angle in (("lock_left", self.steering.lock_rad), ("lock_right", -self.steering.lock_rad)):
-            half = 0.5 * angle
-            model.body(name).quat[:] = (math.cos(half), 0.0, 0.0, math.sin(half))
+            self.turn(model, name, angle)
 
     def reset(self) -> None:
         self.lateral_speed_m_s = 0.0

@@ -9,7 +9,6 @@ the way out when the handle leaves faster than ``K p / B``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -65,8 +64,7 @@ class Wall(Scene):
 
     def place(self, model: mujoco.MjModel) -> None:
         # turn the slab so that its face (the body's x axis) points at the wall angle
-        half = 0.5 * self._angle
-        model.body("wall").quat[:] = (math.cos(half), 0.0, 0.0, math.sin(half))
+        self.turn(model, "wall", self._angle)
 
     def reset(self) -> None:
         self.contact_depth_rad = 0.0
