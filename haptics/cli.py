@@ -22,6 +22,10 @@ from haptics.config import DeviceConfig, dump_config, load_config
 
 __all__ = ["main"]
 
+#: Modules that add further subcommands: each has ``add_parsers(sub)``, which registers its
+#: commands with a ``handler(args) -> int`` default.
+_EXTENSIONS = ("haptics.cli_stability", "haptics.cli_link")
+
 
 def _speeds(text: str) -> tuple[float, ...]:
     try:
@@ -107,6 +111,11 @@ def _parser() -> argparse.ArgumentParser:
 
     cfg = sub.add_parser("config", help="print the default device configuration as TOML")
     cfg.add_argument("--config", type=Path, help="print this file's configuration, completed, instead")
+
+    import importlib
+
+    for module in _EXTENSIONS:
+        importlib.import_module(module).add_parsers(sub)
     return parser
 
 
@@ -258,6 +267,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _replay(args)
         if args.command == "velocity-experiment":
             return _velocity_experiment(args)
+        if hasattr(args, "handler"):
+            return args.handler(args)
         print(dump_config(_load(args.config)), end="")
         return 0
     except HapticsError as error:
