@@ -29,6 +29,8 @@ __all__ = ["DeviceConfig", "SimulationParams", "config_from_dict", "dump_config"
 
 #: Fewest physics steps per tick.
 MIN_SUBSTEPS = 10
+#: MuJoCo integrators the simulated plant may use.
+INTEGRATORS = ("implicitfast", "RK4")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -42,10 +44,16 @@ class SimulationParams:
     physics_step_s:
         MuJoCo step (> 0); the tick must be a whole multiple of it, at least 10 times it (the
         motor's electrical time constant, 0.1 ms, must be resolved).
+    integrator:
+        MuJoCo's integrator: ``"implicitfast"`` (the default: stable with any damping, first
+        order: a torque held over a tick moves the handle ``1 + 1 / substeps`` times the exact
+        distance) or ``"RK4"`` (fourth order: the exact zero-order-hold response to 1e-8, for
+        comparisons with sampled-data theory, at about three times the cost).
     """
 
     tick_s: float = 1e-3
     physics_step_s: float = 1e-4
+    integrator: str = "implicitfast"
 
     def __post_init__(self) -> None:
         checks.positive("tick_s", self.tick_s)
@@ -57,6 +65,8 @@ class SimulationParams:
         if round(ratio) < MIN_SUBSTEPS:
             raise ConfigError("physics_step_s", self.physics_step_s,
                               f"at most tick_s / {MIN_SUBSTEPS} = {self.tick_s / MIN_SUBSTEPS} s")
+        if self.integrator not in INTEGRATORS:
+            raise ConfigError("integrator", self.integrator, f"one of {', '.join(INTEGRATORS)}")
 
     @property
     def substeps(self) -> int:

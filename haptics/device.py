@@ -84,7 +84,7 @@ def device_mjcf(config: DeviceConfig, joints: int = 1, scene_mjcf: str | None = 
              biasprm="0 {-hand.stiffness_Nm_rad!r} {-hand.damping_Nms_rad!r}"/>""")
     scene = _worldbody_of(scene_mjcf) if scene_mjcf is not None else ""
     return f"""<mujoco model="rotary-device">
-  <option timestep="{config.simulation.physics_step_s!r}" integrator="implicitfast"/>
+  <option timestep="{config.simulation.physics_step_s!r}" integrator="{config.simulation.integrator}"/>
   <worldbody>{"".join(bodies)}
     {scene}
   </worldbody>

@@ -1,0 +1,171 @@
+"""Stability and passivity of a sampled virtual wall, in theory.
+
+The device is a mass (inertia ``m``, kg m^2 at the handle) with physical damping ``b`` (N m s/rad),
+driven by a torque held over each period ``T`` (zero-order hold). The wall is the sampled law
+
+    tau(k) = -(K theta(k) + B (theta(k) - theta(k-1)) / T)        (H(z) = K + B (1 - z^-1) / T)
+
+with the speed the backward difference of the sampled angle, computed from the sample at tick
+k and held over the tick that follows it, as the haptic loop does.
+
+Stability (Gil, Avello, Rubio, Florez, IEEE TCST 12(4), 2004): the closed loop of the exact
+ZOH discretisation of ``m theta'' + b theta' = tau`` and the wall law is linear in the state
+``x(k) = [theta(k), w(k), theta(k-1)]``; it is stable when the eigenvalues of its matrix lie
+inside the unit circle. :func:`max_stable_stiffness` finds the largest stable K for a B. Where
+``m`` is large against ``(b + B) T`` the bound is close to ``K < 2 (b + B) / T``
+(:func:`gil_bound`): virtual damping helps stability.
+
+Passivity (Colgate and Schenkel, J. Robotic Systems 14(1), 1997): the device and wall, seen from
+the operator, is passive (absorbs energy under every motion) if and only if
+``b > K T / 2 + |B|`` (:func:`colgate_passive`). Virtual damping of either sign hurts it. The
+condition comes from the worst motion through given samples, the one that dissipates least in
+``b``: the piecewise-linear one (constant speed over each tick). Through the samples
+``A sin(w k T)`` its energy absorbed per tick, averaged, is
+``A^2 (1 - cos wT) / T (b - K T / 2 + B cos wT)`` (:func:`imposed_motion_power`): tightest at
+the Nyquist frequency for B > 0 and at low frequency for B < 0 (:func:`tightest_frequency`).
+
+Stability and passivity differ: passivity guarantees stability against any passive operator,
+stability is about the device alone. A released handle on a wall with large B is stable well
+beyond where the wall stops being passive.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from estimation import checks
+
+__all__ = [
+    "closed_loop_matrix",
+    "colgate_passive",
+    "gil_bound",
+    "imposed_motion_power",
+    "max_stable_stiffness",
+    "passivity_margin",
+    "spectral_radius",
+    "tightest_frequency",
+    "zoh_plant",
+]
+
+
+def zoh_plant(inertia_kgm2: float, damping_Nms_rad: float, period_s: float) -> tuple[NDArray[np.float64],
+                                                                                      NDArray[np.float64]]:
+    """Exact zero-order-hold discretisation of ``m theta'' + b theta' = tau``.
+
+    Returns
+    -------
+    Phi, Gamma:
+        ``[theta, w](k+1) = Phi [theta, w](k) + Gamma tau(k)`` (2x2 and 2-vector; rad, rad/s, N m).
+    """
+    m, b, T = inertia_kgm2, damping_Nms_rad, period_s
+    checks.positive("inertia_kgm2", m)
+    checks.non_negative("damping_Nms_rad", b)
+    checks.positive("period_s", T)
+    a = b / m
+    aT = a * T
+    if aT < 1e-6:  # series in aT: the closed form loses its digits as b -> 0
+        # (1 - e^-aT)/a = T (1 - aT/2 + (aT)^2/6), (T - (1 - e^-aT)/a)/a = T^2 (1/2 - aT/6)
+        one_minus_e_over_a = T * (1.0 - aT / 2.0 + aT * aT / 6.0)
+        int2 = T * T * (0.5 - aT / 6.0)
+    else:
+        one_minus_e_over_a = -math.expm1(-aT) / a
+        int2 = (T - one_minus_e_over_a) / a
+    e = math.exp(-aT)
+    phi = np.array([[1.0, one_minus_e_over_a], [0.0, e]])
+    gamma = np.array([int2 / m, one_minus_e_over_a / m])
+    return phi, gamma
+
+
+def closed_loop_matrix(stiffness_Nm_rad: float, damping_Nms_rad: float, *, inertia_kgm2: float,
+                       physical_damping_Nms_rad: float, period_s: float) -> NDArray[np.float64]:
+    """Matrix of ``x(k+1) = M x(k)``, ``x = [theta(k), w(k), theta(k-1)]``: the ZOH plant closed by
+    the wall ``K`` (N m/rad), ``B`` (N m s/rad) on the backward-difference speed."""
+    phi, gamma = zoh_plant(inertia_kgm2, physical_damping_Nms_rad, period_s)
+    K, B, T = stiffness_Nm_rad, damping_Nms_rad, period_s
+    # tau(k) = -(K + B/T) theta(k) + (B/T) theta(k-1)
+    gain = np.array([-(K + B / T), 0.0, B / T])
+    m = np.zeros((3, 3))
+    m[:2, :2] = phi
+    m[:2, :] += np.outer(gamma, gain)
+    m[2, 0] = 1.0
+    return m
+
+
+def spectral_radius(stiffness_Nm_rad: float, damping_Nms_rad: float, *, inertia_kgm2: float,
+                    physical_damping_Nms_rad: float, period_s: float) -> float:
+    """Largest eigenvalue modulus of :func:`closed_loop_matrix` (< 1: stable)."""
+    m = closed_loop_matrix(stiffness_Nm_rad, damping_Nms_rad, inertia_kgm2=inertia_kgm2,
+                           physical_damping_Nms_rad=physical_damping_Nms_rad, period_s=period_s)
+    return float(np.abs(np.linalg.eigvals(m)).max())
+
+
+def max_stable_stiffness(damping_Nms_rad: float, *, inertia_kgm2: float, physical_damping_Nms_rad: float,
+                         period_s: float, rtol: float = 1e-9) -> float:
+    """Largest K (N m/rad) for which the sampled wall of damping ``B`` is stable on the device.
+
+    The stable K form an interval from 0; 0 is returned when even a vanishing K is unstable
+    (``B <= -b``, or B beyond the damper's own sampled limit). Found by bisection on the
+    eigenvalues to a relative ``rtol``.
+    """
+    B, b, T = damping_Nms_rad, physical_damping_Nms_rad, period_s
+    args = {"inertia_kgm2": inertia_kgm2, "physical_damping_Nms_rad": b, "period_s": T}
+
+    def stable(K: float) -> bool:
+        return spectral_radius(K, B, **args) < 1.0
+
+    hi = 4.0 * (b + abs(B)) / T + inertia_kgm2 / T**2
+    lo = 1e-9 * hi
+    if not stable(lo):
+        return 0.0
+    while stable(hi):
+        lo, hi = hi, 2.0 * hi
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        if stable(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def gil_bound(damping_Nms_rad: float, physical_damping_Nms_rad: float, period_s: float) -> float:
+    """``2 (b + B) / T``, N m/rad: the stability bound for a mass large against ``(b + B) T``."""
+    return 2.0 * (physical_damping_Nms_rad + damping_Nms_rad) / period_s
+
+
+def passivity_margin(stiffness_Nm_rad: float, damping_Nms_rad: float, physical_damping_Nms_rad: float,
+                     period_s: float) -> float:
+    """``b - (K T / 2 + |B|)``, N m s/rad: positive where the sampled wall is passive."""
+    return physical_damping_Nms_rad - (0.5 * stiffness_Nm_rad * period_s + abs(damping_Nms_rad))
+
+
+def colgate_passive(stiffness_Nm_rad: float, damping_Nms_rad: float, physical_damping_Nms_rad: float,
+                    period_s: float) -> bool:
+    """Colgate and Schenkel's condition ``b > K T / 2 + |B|``."""
+    return passivity_margin(stiffness_Nm_rad, damping_Nms_rad, physical_damping_Nms_rad, period_s) > 0.0
+
+
+def tightest_frequency(damping_Nms_rad: float, period_s: float) -> float:
+    """Frequency (rad/s) where the passivity condition ``b > K T / 2 - B cos(w T)`` is tightest:
+    the Nyquist frequency ``pi / T`` for ``B >= 0``, zero (in practice: a low frequency) for ``B < 0``."""
+    return math.pi / period_s if damping_Nms_rad >= 0.0 else 0.0
+
+
+def imposed_motion_power(amplitude_rad: float, frequency_rad_s: float, *, stiffness_Nm_rad: float,
+                         damping_Nms_rad: float, physical_damping_Nms_rad: float, period_s: float) -> float:
+    """Mean power (W) the device and wall absorb under the piecewise-linear motion through the
+    samples ``A sin(w k T)`` (constant speed over each tick):
+    ``A^2 (1 - cos wT) / T^2 (b - K T / 2 + B cos wT)``.
+
+    Per tick the physical damper takes ``b dx^2 / T`` and the wall ``f(k) dx``, with
+    ``dx = x(k+1) - x(k)`` and ``f = -tau`` the force the handle exerts on the wall; averaged over
+    the phases of a sinusoid (``w T`` not a rational multiple of ``pi``),
+    ``<dx^2> = A^2 (1 - cos wT)`` and ``<f dx> = -A^2 (1 - cos wT) (K / 2 - B cos(wT) / T)``.
+    """
+    A, wT, T = amplitude_rad, frequency_rad_s * period_s, period_s
+    one_minus_cos = 1.0 - math.cos(wT)
+    return A * A * one_minus_cos / (T * T) * (physical_damping_Nms_rad - 0.5 * stiffness_Nm_rad * T
+                                              + damping_Nms_rad * math.cos(wT))

@@ -1,0 +1,251 @@
+"""Z-width: which wall stiffness K and damping B a velocity source renders stably.
+
+Every point ``(source, K, B)`` is a closed-loop wall simulation through the haptic loop on the
+simulated device, with two standard probes (each ``ProbeParams.duration_s`` long, passivity
+controller as asked, safety's start ramp off: each probe starts with the handle outside or on
+the wall, where there is nothing to ramp):
+
+* ``press``: the hand (the device's hand, or the default one) moves its intent at constant speed
+  from the handle's rest angle into a wall ``gap_rad`` away, ``press_depth_rad`` past its surface,
+  and holds it there: the hand presses into and holds at the wall;
+* ``release``: the hand lets go of the handle on the wall surface, leaving a light constant push
+  ``push_Nm`` (a resting fingertip) that holds it against the wall; the handle alone, inertia and
+  physical damping on the wall, settles onto the equilibrium ``push / K``: the closed loop that
+  the sampled-data analysis (:mod:`haptics.stability_theory`) models.
+
+Criterion (:func:`classify`), on the true handle angle: the probe's last three quarters are split
+into an early window (second quarter) and a late window (last quarter); ``A`` is the rms of the
+angle about its mean in a window, and ``sigma = ln(A_late / A_early) / dt`` the oscillation's
+growth rate between the windows' centres. A probe is **unstable** if the handle leaves the wall
+after its first contact (a bounce), a fault or torque saturation occurs, or the late oscillation
+is above the level ``level_counts`` encoder counts rms (the quantisation level) and does not
+decay faster than ``min_growth_per_s`` (default -0.5/s: not e-fold in 2 s): sustained energy
+growth or a limit cycle above the quantisation level. Otherwise it is stable (quiet, or
+decaying). A point is stable when both probes are. Because the windows are fixed fractions of
+the run, the growth rate of a linear oscillation does not depend on the run's length, nor does
+the verdict (a test checks it).
+
+Seeds: each probe of each point draws its sensor noise from
+``SeedSequence([seed, i_source, i_K, i_B, i_probe])``, so a serial run, a process pool or a
+Dask cluster give identical results.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from estimation import checks
+from estimation.errors import ConfigError
+from haptics.config import DeviceConfig, SimulationParams
+from haptics.hand import AngleStep, HandParams, Intent, Push
+from haptics.loop import LoopParams, RunResult
+from haptics.mechanism import MechanismParams
+from haptics.motor import DCMotorParams
+from haptics.passivity import PassivityParams
+from haptics.safety import SafetyParams
+from haptics.scenarios import Scenario
+from haptics.sensors import AnalogSensorParams, EncoderParams
+from scenes import Wall, WallParams
+
+__all__ = ["PROBES", "PointResult", "PointTask", "ProbeParams", "ProbeVerdict", "classify", "ideal_device",
+           "probe_seed", "run_point", "run_probe"]
+
+#: The probes every point runs, in order.
+PROBES = ("press", "release")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProbeParams:
+    """The standard probes and the stability criterion (module docstring).
+
+    Attributes
+    ----------
+    duration_s:
+        Length of each probe (> 0); the first quarter settles, the second and last are scored.
+    gap_rad:
+        press: distance from the handle's rest angle (0) to the wall (>= 0).
+    press_depth_rad:
+        press: how far past the wall surface the hand's intent goes (> 0).
+    press_rise_s:
+        press: time the intent takes to get there, at constant speed (> 0).
+    push_Nm:
+        release: constant push holding the handle against the wall (> 0).
+    level_counts:
+        Oscillation level, in encoder counts rms, above which a non-decaying oscillation is
+        unstable (> 0).
+    min_growth_per_s:
+        An oscillation above the level decaying slower than this (1/s, negative) is sustained.
+    """
+
+    duration_s: float = 1.0
+    gap_rad: float = 0.01
+    press_depth_rad: float = 0.1
+    press_rise_s: float = 0.05
+    push_Nm: float = 0.02
+    level_counts: float = 2.0
+    min_growth_per_s: float = -0.5
+
+    def __post_init__(self) -> None:
+        checks.positive("duration_s", self.duration_s)
+        checks.non_negative("gap_rad", self.gap_rad)
+        checks.positive("press_depth_rad", self.press_depth_rad)
+        checks.positive("press_rise_s", self.press_rise_s)
+        checks.positive("push_Nm", self.push_Nm)
+        checks.positive("level_counts", self.level_counts)
+        checks.finite("min_growth_per_s", self.min_growth_per_s)
+
+
+@dataclass(frozen=True)
+class ProbeVerdict:
+    """One probe's measurements and verdict."""
+
+    probe: str
+    stable: bool
+    reason: str
+    amplitude_early_rad: float
+    amplitude_late_rad: float
+    growth_per_s: float
+    contacts: int
+    fault_ticks: int
+    saturated_ticks: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class PointTask:
+    """Everything one point needs (picklable, for a process pool or a Dask worker)."""
+
+    source: str
+    stiffness_Nm_rad: float
+    damping_Nms_rad: float
+    index: tuple[int, int, int]  # (i_source, i_K, i_B)
+    seed: int
+    config: DeviceConfig
+    probe: ProbeParams
+    passivity: bool
+    observer_velocity: str | None = None
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """A point's verdict: stable when every probe is."""
+
+    source: str
+    stiffness_Nm_rad: float
+    damping_Nms_rad: float
+    index: tuple[int, int, int]
+    stable: bool
+    probes: tuple[ProbeVerdict, ...]
+
+    @property
+    def reason(self) -> str:
+        """The first unstable probe's reason (``probe: reason``), or ``stable``."""
+        for v in self.probes:
+            if not v.stable:
+                return f"{v.probe}: {v.reason}"
+        return "stable"
+
+
+def probe_seed(seed: int, index: tuple[int, int, int], probe_index: int) -> int:
+    """The sensor-noise seed of one probe of one point: from ``SeedSequence([seed, *index, probe])``."""
+    return int(np.random.SeedSequence([seed, *index, probe_index]).generate_state(1, np.uint64)[0])
+
+
+def ideal_device(physical_damping_Nms_rad: float, tick_s: float = 1e-3) -> DeviceConfig:
+    """The device of the sampled-data theory: the handle alone, inertia and viscous damping ``b``.
+
+    What the default device has and the theory's ZOH plant lacks is removed: the motor's
+    inductance (the torque follows the current command at once, a pure torque drive), Coulomb
+    friction, sensor quantisation and noise (an encoder of 2^40 counts/rev, ideal analog
+    channels); the plant is integrated by RK4 (the default first-order integrator moves the
+    handle ``1 + 1/substeps`` times too far under a held torque, which shifts the bound by 10 %).
+    """
+    checks.non_negative("physical_damping_Nms_rad", physical_damping_Nms_rad)
+    checks.positive("tick_s", tick_s)
+    return DeviceConfig(
+        motor=DCMotorParams(inductance_H=0.0, viscous_friction_Nms=0.0, coulomb_friction_Nm=0.0),
+        mechanism=MechanismParams(handle_viscous_friction_Nms=physical_damping_Nms_rad),
+        encoder=EncoderParams(counts_per_rev=2**40),
+        current_sensor=AnalogSensorParams.ideal(),
+        voltage_sensor=AnalogSensorParams.ideal(),
+        simulation=SimulationParams(tick_s=tick_s, physics_step_s=tick_s / 10, integrator="RK4"),
+    )
+
+
+#: The hand of the release probe: no impedance left, only the push of the intent.
+_LET_GO = HandParams(inertia_kgm2=0.0, stiffness_Nm_rad=0.0, damping_Nms_rad=0.0)
+
+
+def _probe_setup(name: str, config: DeviceConfig, probe: ProbeParams) -> tuple[DeviceConfig, Intent, WallParams]:
+    if name == "press":
+        wall = probe.gap_rad
+        intent: Intent = AngleStep(wall + probe.press_depth_rad, 0.0, probe.press_rise_s)
+        return dataclasses.replace(config, hand=config.hand or HandParams()), intent, WallParams(angle_rad=wall)
+    if name == "release":
+        # the handle starts at rest on the surface (angle 0), pushed into the wall above it
+        push = Push(probe.push_Nm, 0.0, 2.0 * probe.duration_s)
+        return dataclasses.replace(config, hand=_LET_GO), push, WallParams(angle_rad=0.0)
+    raise ConfigError("probe", name, f"one of {', '.join(PROBES)}")
+
+
+def run_probe(name: str, *, source: str, stiffness_Nm_rad: float, damping_Nms_rad: float, config: DeviceConfig,
+              probe: ProbeParams, passivity: bool, seed: int, observer_velocity: str | None = None) -> RunResult:
+    """Run one probe of one point through the haptic loop; returns the loop's result."""
+    cfg, intent, wall = _probe_setup(name, config, probe)
+    wall = dataclasses.replace(wall, stiffness_Nm_rad=stiffness_Nm_rad, damping_Nms_rad=damping_Nms_rad)
+    sc = Scenario("wall", lambda dt: Wall(dt, wall), cfg, intent, probe.duration_s)
+    params = LoopParams(velocity=source, shadows=(), observer_velocity=observer_velocity,
+                        passivity=PassivityParams(enabled=passivity), safety=SafetyParams(ramp_s=0.0))
+    return sc.loop(params, seed=seed).run(probe.duration_s)
+
+
+def classify(result: RunResult, probe: ProbeParams, name: str, rad_per_count: float) -> ProbeVerdict:
+    """The verdict of the module docstring's criterion on one probe's run.
+
+    ``rad_per_count`` is one encoder count at the handle (the level's unit).
+    """
+    angle = result.columns["true_angle_rad"]
+    n = len(angle)
+    q = n // 4
+    early, late = angle[q:2 * q], angle[n - q:]
+    a_early, a_late = float(np.std(early)), float(np.std(late))
+    dt_windows = (n - q - q) * result.dt_s  # between the windows' centres
+    if a_early > 0.0 and a_late > 0.0:
+        growth = math.log(a_late / a_early) / dt_windows
+    else:
+        growth = 0.0 if a_late == a_early else (math.inf if a_late > 0.0 else -math.inf)
+    contacts = len(result.contacts.events)
+    fault_ticks = int(np.count_nonzero(result.fault_code))
+    level = probe.level_counts * rad_per_count
+    if contacts > 1:
+        reason = "left the wall"
+    elif fault_ticks:
+        reason = "fault"
+    elif result.saturated_ticks:
+        reason = "torque saturated"
+    elif a_late > level and growth >= probe.min_growth_per_s:
+        reason = "growing" if growth > 0.0 else "sustained oscillation"
+    else:
+        reason = "quiet" if a_late <= level else "decaying"
+    return ProbeVerdict(probe=name, stable=reason in ("quiet", "decaying"), reason=reason,
+                        amplitude_early_rad=a_early, amplitude_late_rad=a_late, growth_per_s=growth,
+                        contacts=contacts, fault_ticks=fault_ticks, saturated_ticks=result.saturated_ticks)
+
+
+def run_point(task: PointTask) -> PointResult:
+    """Run both probes of one point and classify them (the unit of work of a sweep)."""
+    cfg = task.config
+    rad_per_count = 2.0 * math.pi / cfg.encoder.counts_per_rev / cfg.mechanism.transmission_ratio
+    verdicts = []
+    for i, name in enumerate(PROBES):
+        result = run_probe(name, source=task.source, stiffness_Nm_rad=task.stiffness_Nm_rad,
+                           damping_Nms_rad=task.damping_Nms_rad, config=cfg, probe=task.probe,
+                           passivity=task.passivity, seed=probe_seed(task.seed, task.index, i),
+                           observer_velocity=task.observer_velocity)
+        verdicts.append(classify(result, task.probe, name, rad_per_count))
+    return PointResult(source=task.source, stiffness_Nm_rad=task.stiffness_Nm_rad,
+                       damping_Nms_rad=task.damping_Nms_rad, index=task.index,
+                       stable=all(v.stable for v in verdicts), probes=tuple(verdicts))
