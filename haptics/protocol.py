@@ -1,0 +1,280 @@
+"""The device link protocol (version 1): frames, CRC-16, messages, and a resynchronising parser.
+
+A board with one or two motor axes talks to the host over a serial port (USB CDC). Every frame,
+in either direction, little-endian::
+
+    offset  size  field
+    0       2     sync: 0xAA then 0x55
+    2       1     type (MessageType)
+    3       1     payload length N (fixed per type, see LENGTHS)
+    4       2     sequence number, uint16
+    6       N     payload
+    6 + N   2     CRC-16/CCITT-FALSE of bytes 2 .. 5 + N (type, length, sequence, payload), uint16
+
+CRC-16/CCITT-FALSE: polynomial 0x1021, initial value 0xFFFF, no reflection, no final XOR; its
+check value (the CRC of the ASCII bytes ``123456789``) is 0x29B1.
+
+Sequence numbers. A STATUS frame carries the board's tick number modulo 2^16 (a number missing
+at the host is a tick whose frame was lost); a COMMAND frame carries the host's command counter
+modulo 2^16, one more per command. Other frames carry the sender's current counter, unchanged.
+
+Messages (payload layouts as :mod:`struct` formats, ``<`` little-endian):
+
+* ``HELLO`` (host to board), ``<BB``: protocol version, flags (bit 0 ``RESTART``: the board
+  restarts its tick counter, clock and encoder counts at zero). The board answers ``INFO``.
+* ``INFO`` (board to host), ``<BBHHB3x`` then ``<fff`` then per axis ``<Iffff``: protocol version,
+  axes, frame period (us), watchdog (ms), drive (``DRIVE_DUTY`` or ``DRIVE_CURRENT``), three pad
+  bytes; supply (V), current limit (A), current command LSB (A); per axis counts per revolution,
+  current ADC scale (A per code) and offset (A at code 0), voltage ADC scale (V per code) and
+  offset (V at code 0). A reading is ``offset + scale * code``.
+* ``COMMAND`` (host to board), ``<B`` then per axis ``<Bh``: flags (bit 0 ``ENABLE``, bit 1
+  ``KICK``: feeds the watchdog); per axis mode (``MODE_OFF``, ``MODE_DUTY``, ``MODE_CURRENT``) and
+  value (duty in 1/32767 of the supply, or current in command LSBs).
+* ``STATUS`` (board to host, one per tick), ``<IHB`` then per axis ``<iHHIB``: board time (us,
+  wraps at 2^32), the sequence number of the last command applied, board flags (``WATCHDOG``:
+  tripped, motors off; ``ENABLED``: motors driven; ``BAD_COMMAND``: the last command was refused);
+  per axis encoder counts (int32), current and voltage ADC readings (uint16), time of the last
+  encoder edge (us, board clock) and axis flags (``CURRENT_RAIL``, ``VOLTAGE_RAIL``: a conversion
+  hit an ADC rail; ``EDGE_VALID``: an edge has been seen).
+* ``PING`` (host to board) and ``PONG`` (board to host), ``<I``: a token, echoed at once.
+
+Versioning: the version is one byte, sent in HELLO and INFO; a host speaks to a board of its own
+version only. A change of any layout above is a new version.
+"""
+
+from __future__ import annotations
+
+import binascii
+import enum
+import struct
+from typing import NamedTuple
+
+from estimation.errors import HapticsError
+
+__all__ = [
+    "LENGTHS", "PROTOCOL_VERSION", "SYNC", "BoardInfo", "Frame", "FrameParser", "MessageType", "ProtocolError",
+    "crc16", "decode_info", "encode_command", "encode_frame", "encode_info", "encode_status", "status_length",
+    "wrap_int32",
+]
+
+PROTOCOL_VERSION = 1
+SYNC = b"\xaa\x55"
+HEADER = struct.Struct("<2sBBH")
+CRC = struct.Struct("<H")
+#: Bytes around a payload: header and CRC.
+OVERHEAD = HEADER.size + CRC.size
+
+# HELLO flags
+RESTART = 0x01
+# COMMAND flags and axis modes
+ENABLE, KICK = 0x01, 0x02
+MODE_OFF, MODE_DUTY, MODE_CURRENT = 0, 1, 2
+#: Full-scale duty value (duty 1.0).
+DUTY_FULL = 32767
+# INFO drive
+DRIVE_DUTY, DRIVE_CURRENT = MODE_DUTY, MODE_CURRENT
+# STATUS board flags and axis flags
+WATCHDOG, ENABLED, BAD_COMMAND = 0x01, 0x02, 0x04
+CURRENT_RAIL, VOLTAGE_RAIL, EDGE_VALID = 0x01, 0x02, 0x04
+
+HELLO = struct.Struct("<BB")
+INFO_HEAD = struct.Struct("<BBHHB3xfff")
+INFO_AXIS = struct.Struct("<Iffff")
+COMMAND_HEAD = struct.Struct("<B")
+COMMAND_AXIS = struct.Struct("<Bh")
+STATUS_HEAD = struct.Struct("<IHB")
+STATUS_AXIS = struct.Struct("<iHHIB")
+PING = struct.Struct("<I")
+#: Axes a board may have.
+MAX_AXES = 2
+
+
+class MessageType(enum.IntEnum):
+    """Frame types: host to board below 0x80, board to host from 0x80."""
+
+    HELLO = 0x01
+    COMMAND = 0x02
+    PING = 0x03
+    INFO = 0x81
+    STATUS = 0x82
+    PONG = 0x83
+
+
+def status_length(axes: int) -> int:
+    """Payload bytes of a STATUS frame of ``axes`` axes."""
+    return STATUS_HEAD.size + axes * STATUS_AXIS.size
+
+
+def _per_axis(head: struct.Struct, axis: struct.Struct) -> frozenset[int]:
+    return frozenset(head.size + n * axis.size for n in range(1, MAX_AXES + 1))
+
+
+#: The payload lengths each type may have (one or two axes).
+LENGTHS: dict[int, frozenset[int]] = {
+    MessageType.HELLO: frozenset({HELLO.size}),
+    MessageType.COMMAND: _per_axis(COMMAND_HEAD, COMMAND_AXIS),
+    MessageType.PING: frozenset({PING.size}),
+    MessageType.INFO: _per_axis(INFO_HEAD, INFO_AXIS),
+    MessageType.STATUS: _per_axis(STATUS_HEAD, STATUS_AXIS),
+    MessageType.PONG: frozenset({PING.size}),
+}
+
+
+class ProtocolError(HapticsError):
+    """A frame that is well formed but says something this host cannot accept."""
+
+
+def crc16(data: bytes | bytearray | memoryview) -> int:
+    """CRC-16/CCITT-FALSE of ``data`` (``crc16(b"123456789") == 0x29B1``)."""
+    return binascii.crc_hqx(data, 0xFFFF)
+
+
+def encode_frame(kind: int, seq: int, payload: bytes) -> bytes:
+    """One frame: sync, header, ``payload``, CRC."""
+    body = HEADER.pack(SYNC, kind, len(payload), seq & 0xFFFF)[2:] + payload
+    return SYNC + body + CRC.pack(crc16(body))
+
+
+class Frame(NamedTuple):
+    """A frame whose CRC checked: its type, sequence number and payload."""
+
+    kind: int
+    seq: int
+    payload: bytes
+
+
+class FrameParser:
+    """Cuts frames out of a byte stream, whatever it holds.
+
+    :meth:`feed` bytes as they come, then call :meth:`next_frame` until it returns ``None``. Bytes
+    before a sync word, a header whose type or length is not in :data:`LENGTHS`, and a frame
+    whose CRC fails are skipped one byte at a time, so the parser finds the next valid frame
+    however the stream was cut or corrupted. It never raises, and each call either returns a
+    frame, returns ``None`` (more bytes needed), or discards at least one byte: it cannot hang.
+    The buffer holds at most one frame's worth of bytes plus what was fed since.
+
+    Attributes
+    ----------
+    crc_errors:
+        Frames whose CRC failed.
+    discarded_bytes:
+        Bytes skipped while looking for a frame (including those of CRC errors).
+    """
+
+    def __init__(self) -> None:
+        self._buf = bytearray()
+        self.crc_errors = 0
+        self.discarded_bytes = 0
+
+    def reset(self) -> None:
+        """Drop buffered bytes (counters are kept)."""
+        self._buf.clear()
+
+    def feed(self, data: bytes) -> None:
+        """Append received bytes."""
+        self._buf += data
+
+    @property
+    def buffered(self) -> int:
+        """Bytes held, not yet parsed."""
+        return len(self._buf)
+
+    def next_frame(self) -> Frame | None:
+        """The next valid frame in the buffer, or ``None`` if it needs more bytes."""
+        buf = self._buf
+        while True:
+            start = buf.find(SYNC)
+            if start < 0:
+                # keep a last 0xAA: it may begin a sync word
+                keep = 1 if buf[-1:] == SYNC[:1] else 0
+                self.discarded_bytes += len(buf) - keep
+                del buf[:len(buf) - keep]
+                return None
+            if start:
+                self.discarded_bytes += start
+                del buf[:start]
+            if len(buf) < HEADER.size:
+                return None
+            kind, length = buf[2], buf[3]
+            allowed = LENGTHS.get(kind)
+            if allowed is None or length not in allowed:
+                self.discarded_bytes += 1
+                del buf[:1]
+                continue
+            end = HEADER.size + length
+            if len(buf) < end + CRC.size:
+                return None
+            if crc16(memoryview(buf)[2:end]) != buf[end] | buf[end + 1] << 8:
+                self.crc_errors += 1
+                self.discarded_bytes += 1
+                del buf[:1]
+                continue
+            frame = Frame(kind, buf[4] | buf[5] << 8, bytes(buf[HEADER.size:end]))
+            del buf[:end + CRC.size]
+            return frame
+
+
+class BoardInfo(NamedTuple):
+    """What a board says of itself in INFO (see the module docstring); per-axis fields are tuples."""
+
+    version: int
+    axes: int
+    period_us: int
+    watchdog_ms: int
+    drive: int
+    supply_V: float
+    current_limit_A: float
+    current_lsb_A: float
+    counts_per_rev: tuple[int, ...]
+    current_scale_A: tuple[float, ...]
+    current_offset_A: tuple[float, ...]
+    voltage_scale_V: tuple[float, ...]
+    voltage_offset_V: tuple[float, ...]
+
+
+def encode_info(info: BoardInfo) -> bytes:
+    """The payload of INFO."""
+    out = INFO_HEAD.pack(info.version, info.axes, info.period_us, info.watchdog_ms, info.drive, info.supply_V,
+                         info.current_limit_A, info.current_lsb_A)
+    for j in range(info.axes):
+        out += INFO_AXIS.pack(info.counts_per_rev[j], info.current_scale_A[j], info.current_offset_A[j],
+                              info.voltage_scale_V[j], info.voltage_offset_V[j])
+    return out
+
+
+def decode_info(payload: bytes) -> BoardInfo:
+    """INFO's payload as a :class:`BoardInfo`.
+
+    Raises
+    ------
+    ProtocolError
+        If its length does not match its axis count.
+    """
+    head = INFO_HEAD.unpack_from(payload)
+    axes = head[1]
+    if len(payload) != INFO_HEAD.size + axes * INFO_AXIS.size:
+        raise ProtocolError(f"INFO of {len(payload)} bytes for {axes} axes")
+    per_axis = [INFO_AXIS.unpack_from(payload, INFO_HEAD.size + j * INFO_AXIS.size) for j in range(axes)]
+    columns = list(zip(*per_axis, strict=True))
+    return BoardInfo(*head, *(tuple(c) for c in columns))
+
+
+def encode_command(flags: int, modes: list[int], values: list[int]) -> bytes:
+    """The payload of COMMAND."""
+    out = COMMAND_HEAD.pack(flags)
+    for mode, value in zip(modes, values, strict=True):
+        out += COMMAND_AXIS.pack(mode, value)
+    return out
+
+
+def wrap_int32(x: int) -> int:
+    """``x`` modulo 2^32 as a signed 32-bit integer (how a board's counter wraps)."""
+    return (x + 0x80000000) % 0x100000000 - 0x80000000
+
+
+def encode_status(t_us: int, ack: int, flags: int, axes: list[tuple[int, int, int, int, int]]) -> bytes:
+    """The payload of STATUS; ``axes`` holds per axis (counts, current code, voltage code, edge us, flags)."""
+    out = STATUS_HEAD.pack(t_us & 0xFFFFFFFF, ack & 0xFFFF, flags)
+    for counts, current, voltage, edge, axis_flags in axes:
+        out += STATUS_AXIS.pack(wrap_int32(counts), current, voltage, edge & 0xFFFFFFFF, axis_flags)
+    return out
