@@ -9,6 +9,8 @@ default duration. The device of a scenario is the embedded default unless ``--co
 * ``steer-by-wire``: the hand wheel of a car at ``vehicle_speed_m_s`` (default 20 m/s) on a
   capstan device (ratio 10, a 0.01 kg m^2 wheel); ``maneuver`` ``sine`` (0.5 rad at 0.5 Hz) or
   ``step`` (to 0.5 rad at 0.5 s in 0.2 s); a hand of arm-like impedance.
+* ``planar-wall``, ``planar-puck``, ``planar-maze``: pymunk worlds rendered through a virtual
+  coupling on the two-motor pantograph (:mod:`haptics.planar.scenario`).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from haptics.config import DeviceConfig
 from haptics.hand import AngleStep, HandParams, Intent, Sinusoid
 from haptics.loop import HapticLoop, LoopParams
 from haptics.mechanism import MechanismParams
+from haptics.planar.scenario import PLANAR_SCENARIOS, PlanarScenario, planar_scenario
 from scenes import Damper, DamperParams, Scene, SteerByWire, VehicleParams, Wall
 
 if TYPE_CHECKING:
@@ -92,7 +95,7 @@ ARMS = HandParams(inertia_kgm2=0.005, stiffness_Nm_rad=2.0, damping_Nms_rad=0.05
 WHEEL = MechanismParams(transmission_ratio=10.0, handle_inertia_kgm2=0.01)
 
 
-def scenario(name: str, *, vehicle_speed_m_s: float = 20.0, maneuver: str = "sine") -> Scenario:
+def scenario(name: str, *, vehicle_speed_m_s: float = 20.0, maneuver: str = "sine") -> Scenario | PlanarScenario:
     """The scenario called ``name`` (see the module docstring).
 
     Raises
@@ -116,8 +119,10 @@ def scenario(name: str, *, vehicle_speed_m_s: float = 20.0, maneuver: str = "sin
         intent = Sinusoid(0.5, 0.5) if maneuver == "sine" else AngleStep(0.5, 0.5, 0.2)
         device = dataclasses.replace(base, mechanism=WHEEL, hand=ARMS)
         return Scenario(name, lambda dt: SteerByWire(dt, vehicle), device, intent, 4.0)
+    if name in PLANAR_SCENARIOS:
+        return planar_scenario(name)
     raise ConfigError("scene", name, f"one of {', '.join(SCENARIOS)}")
 
 
 #: The scenario names.
-SCENARIOS = ("wall", "damper", "viscous-region", "steer-by-wire")
+SCENARIOS = ("wall", "damper", "viscous-region", "steer-by-wire", *PLANAR_SCENARIOS)

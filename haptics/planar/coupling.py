@@ -1,0 +1,117 @@
+"""The virtual coupling: a spring and damper between the device's end effector and the proxy
+in a pymunk world (Colgate, Stanley and Brown, IROS 1995; Adams and Hannaford, 1999).
+
+Each tick, with the end effector at ``p`` (from the encoders, through the forward kinematics)
+moving at the *estimated* ``v = J(q) qdot_hat`` (the chosen estimators' joint speeds), both held
+over the tick, the world is stepped ``substeps`` times by ``h = T / substeps``; before each step
+the coupling's force on the proxy is
+
+    F_c = k (p - p_proxy) + b (v - v_proxy)
+
+and the device receives the opposite of its mean over the tick, ``F = -(1/n) sum F_c``: the
+impulse the proxy received, given back, so the coupling exchanges momentum between device and
+world exactly. Default: 2 substeps of 0.5 ms.
+
+Stability (the documented bound). On the device side the coupling is a sampled spring and
+damper of a one-tick zero-order hold; with the hand's damping ``b_h`` on the end effector, a
+sampled spring is stable for about ``k < 2 (b_h + b) / T`` (Gil, Avello, Rubio, Florez, IEEE
+TCST 2004, large-mass form), 8000 N/m for the default hand (2 N s/m) and coupling damping
+(2 N s/m) at 1 kHz; the passive form (Colgate and Schenkel), ``k < 2 b_h / T`` with no credit for
+the damper on a noisy estimated speed, is 4000 N/m. On the world's side pymunk's semi-implicit
+Euler on the proxy needs ``h sqrt(k / m_proxy) < 2``: 10 800 N/m at 0.5 ms for the 20 g proxy.
+The default, 500 N/m and 2 N s/m, is well inside both: for a firmer feel raise ``k`` up to
+about a quarter of the first bound. The passivity observer on the coupling port (the loop)
+flags a gain beyond it: its energy goes negative and keeps falling.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from estimation import checks
+from scenes.planar_worlds import PlanarWorld
+
+__all__ = ["CouplingParams", "VirtualCoupling"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class CouplingParams:
+    """The coupling's gains and the world's substeps.
+
+    Attributes
+    ----------
+    stiffness_N_m:
+        k (>= 0).
+    damping_Ns_m:
+        b (>= 0), on the estimated end-effector velocity less the proxy's.
+    substeps:
+        pymunk steps per tick (integer >= 1).
+    """
+
+    stiffness_N_m: float = 500.0
+    damping_Ns_m: float = 2.0
+    substeps: int = 2
+
+    def __post_init__(self) -> None:
+        checks.non_negative("stiffness_N_m", self.stiffness_N_m)
+        checks.non_negative("damping_Ns_m", self.damping_Ns_m)
+        checks.integer_at_least("substeps", self.substeps, 1)
+
+    def stability_bound_N_m(self, hand_damping_Ns_m: float, dt_s: float) -> float:
+        """``2 (b_h + b) / T``: the device-side stability bound of the sampled coupling, N/m."""
+        return 2.0 * (hand_damping_Ns_m + self.damping_Ns_m) / dt_s
+
+
+class VirtualCoupling:
+    """Renders a pymunk world through the coupling (module docstring).
+
+    After :meth:`render`: ``fx``, ``fy`` the force on the device (N), ``proxy_x``, ``proxy_y``
+    the proxy (m), ``touching`` how many shapes touch the proxy.
+
+    Parameters
+    ----------
+    world:
+        The world, with its proxy.
+    params:
+        Gains and substeps.
+    dt_s:
+        The tick.
+    """
+
+    def __init__(self, world: PlanarWorld, params: CouplingParams | None, dt_s: float) -> None:
+        self.world = world
+        self.params = params or CouplingParams()
+        self._k, self._b = self.params.stiffness_N_m, self.params.damping_Ns_m
+        self._n = self.params.substeps
+        self._h = dt_s / self._n
+        self.reset(0.0, 0.0)
+
+    def reset(self, x_m: float, y_m: float) -> None:
+        """The world rebuilt, its proxy at rest at ``(x_m, y_m)``."""
+        self.world.reset(x_m, y_m)
+        self.fx = self.fy = 0.0
+        self.proxy_x, self.proxy_y = x_m, y_m
+        self.touching = 0
+
+    def render(self, x: float, y: float, vx: float, vy: float) -> None:
+        """Step the world over one tick with the end effector at ``(x, y)`` moving at ``(vx, vy)``."""
+        world = self.world
+        proxy, step = world.proxy, world.space.step
+        k, b, h = self._k, self._b, self._h
+        sum_x = sum_y = 0.0
+        for _ in range(self._n):
+            px, py = proxy.position
+            pvx, pvy = proxy.velocity
+            # F_c = k (p - p_proxy) + b (v - v_proxy), on the proxy
+            fx = k * (x - px) + b * (vx - pvx)
+            fy = k * (y - py) + b * (vy - pvy)
+            proxy.force = (fx, fy)
+            step(h)
+            sum_x += fx
+            sum_y += fy
+        # the device gets the opposite of the mean: the impulse returned
+        inv_n = 1.0 / self._n
+        self.fx = -sum_x * inv_n
+        self.fy = -sum_y * inv_n
+        self.proxy_x, self.proxy_y = proxy.position
+        self.touching = world.touching

@@ -1,0 +1,452 @@
+"""The two-axis haptic loop of the planar device.
+
+One tick, in order (``PlanarLoop.run``):
+
+1. read both motors' samples; safety checks each (one supervisor per axis; a fault on either
+   axis zeroes both, and the faulty axis's estimators are reset);
+2. per axis, the velocity source and the shadows estimate the motor's speed;
+3. the joint angles (home plus the encoder's count) give the end effector ``p`` through the
+   forward kinematics, and the source's joint speeds its velocity ``v = J(q) qdot_hat``;
+4. the renderer (the virtual coupling stepping its pymunk world, or a direct law) gives the
+   force on the device, plus the workspace's boundary spring outside the workspace rectangle;
+5. ``tau = J^T F`` (damped near the singular pose, :mod:`haptics.planar.kinematics`);
+6. the passivity observer and controller of each axis account ``tau_j`` against the observer
+   estimator's joint speed and add damping; a second observer, on the coupling port, accounts
+   the coupling force against ``J qdot_hat`` of the observer's speeds (it only observes);
+7. each axis's safety ramps, saturates or zeroes its torque; the torques become the driver's
+   commands (current ``tau / (N K)``, or in voltage mode ``V = R i + K w_hat``) and are written;
+8. everything goes into preallocated columns.
+
+Truth (simulation): the true joint angles and speeds, the true end effector, and the true
+energy into the device's port ``E_true(n) = E_true(n-1) - sum_j tau_j(n-1) (q_j(n) - q_j(n-1))``.
+
+Contacts are segmented twice with the same :class:`~haptics.contacts.ContactTracker`: at the
+joints (``contacts``: the largest joint torque, N m, and the joint-space penetration
+``|J^-1 (p - p_proxy)|``, rad, what the rotary reports and the recording's event machinery
+show), and in the plane (``contacts_task``: the coupling force, N, and the stretch
+``|p - p_proxy|``, m). A contact lasts while the proxy touches an object.
+
+As the rotary loop: no allocation beyond Python floats per tick, no numpy scalar maths, the
+garbage collector off while it runs, nothing raises, and the device is stopped on the way out.
+"""
+
+from __future__ import annotations
+
+import gc
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from estimation import Estimator, make_estimator
+from estimation.errors import ConfigError
+from haptics.contacts import ContactTracker
+from haptics.driver import DriveMode, clip
+from haptics.loop import LoopParams
+from haptics.pacing import Pacer, timing_summary
+from haptics.passivity import PassivityController, PassivityParams
+from haptics.planar.device import PlanarDevice
+from haptics.planar.kinematics import FiveBar
+from haptics.safety import Fault, SafetySupervisor
+
+if TYPE_CHECKING:
+    from haptics.planar.recording import PlanarRecorder
+
+__all__ = ["COLUMNS", "PlanarLoop", "PlanarResult", "Renderer"]
+
+
+class Renderer(Protocol):
+    """What renders the planar scene: the virtual coupling or a direct law."""
+
+    fx: float
+    fy: float
+    proxy_x: float
+    proxy_y: float
+    touching: int
+
+    def reset(self, x_m: float, y_m: float) -> None: ...
+
+    def render(self, x: float, y: float, vx: float, vy: float) -> None: ...
+
+
+#: Columns of every run, one row per tick (per axis ``0``/``1`` where named so).
+COLUMNS = ("t_s", "q0_rad", "q1_rad", "x_m", "y_m", "vx_m_s", "vy_m_s", "proxy_x_m", "proxy_y_m", "fx_N", "fy_N",
+           "tau0_scene_Nm", "tau1_scene_Nm", "tau0_Nm", "tau1_Nm", "command0", "command1", "alpha0_Nms_rad",
+           "alpha1_Nms_rad", "energy_obs0_J", "energy_obs1_J", "energy_port_J", "pc_dissipated_J",
+           "contact_depth_m", "contact_depth_rad", "current0_A", "current1_A", "voltage0_V", "voltage1_V",
+           "edge0_t_s", "edge1_t_s")
+#: Columns of the simulated truth.
+TRUTH_COLUMNS = ("true_q0_rad", "true_q1_rad", "true_speed0_rad_s", "true_speed1_rad_s", "true_x_m", "true_y_m",
+                 "energy_true_J")
+
+
+def _r(x: float) -> float:
+    return float(f"{x:.6g}")
+
+
+@dataclass
+class PlanarResult:
+    """What one planar run produced (joint speeds in rad/s at the joints)."""
+
+    scene: str
+    params: LoopParams
+    ticks: int
+    dt_s: float
+    columns: dict[str, NDArray[np.float64]]
+    counts: NDArray[np.int64]
+    fault_code: NDArray[np.int8]
+    speeds: dict[str, NDArray[np.float64]]
+    objects: NDArray[np.float64]
+    faults: list[tuple[int, Fault]]
+    contacts: ContactTracker
+    contacts_task: ContactTracker
+    timing: dict[str, Any]
+    saturated_ticks: int
+    substeps: int
+    recording_error: str = ""
+
+    def summary(self) -> dict[str, Any]:
+        """The run summarised: the rotary loop's keys, reported at the joints (N m, rad), so
+        :func:`haptics.run_report.format_summary` prints it, and ``planar``, in the plane."""
+        c = self.columns
+        events = self.contacts.events
+        truth = np.stack([c["true_speed0_rad_s"], c["true_speed1_rad_s"]], axis=1)
+        tau = np.stack([c["tau0_Nm"], c["tau1_Nm"]], axis=1)
+
+        def error(v: NDArray[np.float64]) -> dict[str, float]:
+            err = (v - truth).ravel()
+            return {"rms": _r(float(np.sqrt(np.mean(err * err)))) if err.size else 0.0,
+                    "bias": _r(float(err.mean())) if err.size else 0.0,
+                    "max_abs": _r(float(np.abs(err).max(initial=0.0)))}
+
+        def last(name: str) -> float:
+            return _r(float(c[name][-1])) if self.ticks else 0.0
+
+        task = self.contacts_task.events
+        stretch = np.hypot(c["x_m"] - c["proxy_x_m"], c["y_m"] - c["proxy_y_m"])
+        out: dict[str, Any] = {
+            "scene": self.scene,
+            "velocity": self.params.velocity,
+            "shadows": [n for n in self.speeds if n != self.params.velocity],
+            "observer_velocity": self.params.observer_velocity or self.params.velocity,
+            "passivity": "on" if self.params.passivity.enabled else "off",
+            "duration_s": round(self.ticks * self.dt_s, 6),
+            "ticks": self.ticks,
+            "contacts": {
+                "count": len(events),
+                "peak_torque_Nm": _r(max((e.peak_torque_Nm for e in events), default=0.0)),
+                "max_penetration_rad": _r(max((e.max_depth_rad for e in events), default=0.0)),
+                "events": [e.to_json() for e in events],
+            },
+            "torque": {"peak_command_Nm": _r(float(np.abs(tau).max(initial=0.0))),
+                       "saturated_ticks": self.saturated_ticks},
+            "energy": {
+                "observed_J": _r(last("energy_obs0_J") + last("energy_obs1_J")),
+                "observed_min_J": _r(float((c["energy_obs0_J"] + c["energy_obs1_J"]).min(initial=0.0))),
+                "pc_dissipated_J": last("pc_dissipated_J"),
+                "pc_active_ticks": int(np.count_nonzero(c["alpha0_Nms_rad"]) + np.count_nonzero(c["alpha1_Nms_rad"])),
+                "true_J": last("energy_true_J"),
+                "true_min_J": _r(float(c["energy_true_J"].min(initial=0.0))),
+            },
+            "velocity_error_rad_s": {name: error(v) for name, v in self.speeds.items()},
+            "faults": {"ticks": int(np.count_nonzero(self.fault_code)),
+                       "events": [{"tick": t, "kind": f.label} for t, f in self.faults]},
+            "timing": self.timing,
+            "planar": {
+                "substeps": self.substeps,
+                "contacts": [{"index": e.index, "onset_tick": e.onset_tick, "release_tick": e.release_tick,
+                              "duration_s": e.duration_s, "peak_force_N": _r(e.peak_torque_Nm),
+                              "max_stretch_m": _r(e.max_depth_rad)} for e in task],
+                "peak_force_N": _r(float(np.hypot(c["fx_N"], c["fy_N"]).max(initial=0.0))),
+                "max_stretch_m": _r(float(stretch.max(initial=0.0))),
+                "energy_port_J": last("energy_port_J"),
+                "energy_port_min_J": _r(float(c["energy_port_J"].min(initial=0.0))),
+                "energy_axes_J": [last("energy_obs0_J"), last("energy_obs1_J")],
+                "position_error_m": _r(float(np.sqrt(np.mean((c["x_m"] - c["true_x_m"]) ** 2 +
+                                                             (c["y_m"] - c["true_y_m"]) ** 2)))) if self.ticks else 0.0,
+            },
+        }
+        if self.recording_error:
+            out["recording_error"] = self.recording_error
+        return out
+
+
+class PlanarLoop:
+    """Runs a planar renderer on the pantograph (module docstring).
+
+    Parameters
+    ----------
+    device:
+        The simulated pantograph.
+    renderer:
+        The virtual coupling with its world, or a direct law.
+    params:
+        Velocity source (both axes), shadows, observer estimator, passivity (per axis) and
+        safety settings: :class:`haptics.loop.LoopParams`.
+    name:
+        The scene's name, for the result.
+    recorder:
+        Optional recorder.
+    """
+
+    def __init__(self, device: PlanarDevice, renderer: Renderer, params: LoopParams | None = None, *,
+                 name: str = "planar", substeps: int = 1, recorder: PlanarRecorder | None = None) -> None:
+        if device.n_joints != 2:
+            raise ConfigError("joints", device.n_joints, "a two-motor planar device")
+        self.device = device
+        self.renderer = renderer
+        self.params = params or LoopParams()
+        self.name = name
+        self.substeps = substeps
+        config = device.params.motors
+        self.dt_s = config.simulation.tick_s
+        setup = config.estimator_setup()
+        self.names = self.params.estimator_order()
+        self.estimators: list[list[Estimator]] = [[make_estimator(n, setup) for n in self.names] for _ in range(2)]
+        self._observer_index = self.names.index(self.params.observer_velocity or self.params.velocity)
+        m, mech, drv = config.motor, config.mechanism, config.driver
+        self._ratio = mech.transmission_ratio
+        self._rad_per_count = setup.rad_per_count
+        self._K, self._R = m.torque_constant_NmA, m.resistance_ohm
+        self._voltage_mode = drv.drive_mode is DriveMode.VOLTAGE
+        self._supply = drv.supply_V
+        torque_limit = drv.current_limit_A * abs(m.torque_constant_NmA) * self._ratio
+        self.passivity = [PassivityController(self.params.passivity, self.dt_s) for _ in range(2)]
+        port = PassivityParams(enabled=False)
+        self.port = [PassivityController(port, self.dt_s) for _ in range(2)]
+        self.safety = [SafetySupervisor(self.params.safety, self.dt_s, config.encoder.counts_per_rev, torque_limit)
+                       for _ in range(2)]
+        self.contacts = ContactTracker(self.dt_s)
+        self.contacts_task = ContactTracker(self.dt_s)
+        self.recorder = recorder
+        self.recording_error = ""
+        self._stop = [False]
+
+    def request_stop(self) -> None:
+        """End the running :meth:`run` after its current tick (safe from a signal handler)."""
+        self._stop[0] = True
+
+    def run(self, duration_s: float) -> PlanarResult:
+        """Run ``duration_s`` of ticks from the device's and the world's initial state."""
+        if not (isinstance(duration_s, int | float) and math.isfinite(duration_s) and duration_s > 0):
+            raise ConfigError("duration", duration_s, "a positive number of seconds")
+        n = round(duration_s / self.dt_s)
+        if n < 1:
+            raise ConfigError("duration", duration_s, f"at least one tick ({self.dt_s} s)")
+        self.recording_error = ""
+        device, renderer, contacts, contacts_task = self.device, self.renderer, self.contacts, self.contacts_task
+        dp = device.params
+        device.reset()
+        renderer.reset(dp.home_x_m, dp.home_y_m)
+        for c in (*self.passivity, *self.port, *self.safety):
+            c.reset()
+        contacts.reset()
+        contacts_task.reset()
+        for axis in self.estimators:
+            for est in axis:
+                est.reset()
+        names = COLUMNS + TRUTH_COLUMNS
+        cols = {name: [0.0] * n for name in names}
+        counts_cols = ([0] * n, [0] * n)
+        fault_col = [0] * n
+        speeds = {name: ([0.0] * n, [0.0] * n) for name in self.names}
+        objects = renderer.world.objects if hasattr(renderer, "world") else []
+        object_cols = [[0.0] * n for _ in range(2 * len(objects))]
+        faults: list[tuple[int, Fault]] = []
+        pacer = Pacer(round(self.dt_s * 1e9), n, realtime=self.params.realtime)
+        recorder = self.recorder
+        if recorder is not None:
+            recorder.start({**cols, "counts0": counts_cols[0], "counts1": counts_cols[1], "fault": fault_col},
+                           speeds, object_cols, contacts, faults)
+        stop = self._stop
+        stop[0] = False
+        ticks = 0
+
+        # locals for the hot loop
+        est0, est1 = self.estimators
+        n_est = len(self.names)
+        speed0 = [speeds[name][0] for name in self.names]
+        speed1 = [speeds[name][1] for name in self.names]
+        obs_i = self._observer_index
+        ratio, per_count, K, R = self._ratio, self._rad_per_count, self._K, self._R
+        per_count_joint = per_count / ratio
+        inv_ratio = 1.0 / ratio
+        voltage_mode, supply = self._voltage_mode, self._supply
+        inv_ratio_K = 1.0 / (ratio * K)
+        home0, home1 = device.home_angles_rad
+        kin = device.kinematics
+        solve, velocity, torques = kin.solve, kin.velocity, kin.torques
+        true_kin = FiveBar(dp.linkage)
+        ws = dp.workspace
+        x_min, x_max, y_min, y_max, k_ws = ws.x_min_m, ws.x_max_m, ws.y_min_m, ws.y_max_m, ws.stiffness_N_m
+        render = renderer.render
+        pc0, pc1 = self.passivity
+        port_x, port_y = self.port
+        sf0, sf1 = self.safety
+        (t_c, q0_c, q1_c, x_c, y_c, vx_c, vy_c, px_c, py_c, fx_c, fy_c, ts0_c, ts1_c, tau0_c, tau1_c, cmd0_c, cmd1_c,
+         a0_c, a1_c, e0_c, e1_c, ep_c, diss_c, depth_m_c, depth_rad_c, i0_c, i1_c, v0_c, v1_c, edge0_c, edge1_c) = (
+            cols[name] for name in COLUMNS)
+        tq0_c, tq1_c, tw0_c, tw1_c, tx_c, ty_c, et_c = (cols[name] for name in TRUTH_COLUMNS)
+        counts0_c, counts1_c = counts_cols
+        true_angle, true_speed = device.true_motor_angle, device.true_motor_speed
+        command = [0.0, 0.0]
+        tau0_prev = tau1_prev = 0.0
+        tq0_prev = tq1_prev = 0.0
+        e_true = 0.0
+        active_fault = Fault.NONE
+        overran = False
+
+        gc_was_enabled = gc.isenabled()
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        try:
+            pacer.start()
+            for k in range(n):
+                if stop[0]:
+                    break
+                started = pacer.begin(k)
+                s0, s1 = device.read()
+                t_c[k] = s0.t_s
+                counts0_c[k] = s0.counts
+                counts1_c[k] = s1.counts
+                i0_c[k], i1_c[k] = s0.current_A, s1.current_A
+                v0_c[k], v1_c[k] = s0.voltage_V, s1.voltage_V
+                edge0_c[k], edge1_c[k] = s0.edge_t_s, s1.edge_t_s
+                # truth at the sample instant; E_true(n) = E_true(n-1) - sum_j tau_j(n-1) dq_j
+                tq0 = home0 + true_angle[0] * inv_ratio
+                tq1 = home1 + true_angle[1] * inv_ratio
+                step = -(tau0_prev * (tq0 - tq0_prev) + tau1_prev * (tq1 - tq1_prev)) if k else 0.0
+                e_true += step
+                tq0_prev, tq1_prev = tq0, tq1
+                tq0_c[k], tq1_c[k] = tq0, tq1
+                tw0_c[k] = true_speed[0] * inv_ratio
+                tw1_c[k] = true_speed[1] * inv_ratio
+                true_kin.solve(tq0, tq1)
+                tx_c[k], ty_c[k] = true_kin.x, true_kin.y
+                et_c[k] = e_true
+                fault = sf0.check_sample(s0)
+                fault1 = sf1.check_sample(s1)
+                if fault is Fault.NONE:
+                    fault = fault1
+                if fault is Fault.NONE and overran:
+                    fault = sf0.check_overrun(k, True)
+                if fault is Fault.NONE:
+                    for j in range(n_est):
+                        speed0[j][k] = est0[j].update(s0)
+                        speed1[j][k] = est1[j].update(s1)
+                    w0, w1 = speed0[0][k] * inv_ratio, speed1[0][k] * inv_ratio
+                    o0, o1 = speed0[obs_i][k] * inv_ratio, speed1[obs_i][k] * inv_ratio
+                else:
+                    for j in range(n_est):
+                        est0[j].reset()
+                        est1[j].reset()
+                    w0 = w1 = o0 = o1 = 0.0
+                # forward kinematics from the encoders, v = J(q) qdot_hat
+                q0 = home0 + s0.counts * per_count_joint
+                q1 = home1 + s1.counts * per_count_joint
+                solve(q0, q1)
+                x, y = kin.x, kin.y
+                velocity(w0, w1)
+                vx, vy = kin.vx, kin.vy
+                render(x, y, vx, vy)
+                fx, fy = renderer.fx, renderer.fy
+                # the port observer: the coupling force against J qdot_hat of the observer's speeds
+                velocity(o0, o1)
+                port_x.update(fx, kin.vx)
+                port_y.update(fy, kin.vy)
+                # the workspace's boundary spring
+                wx = k_ws * (x_min - x) if x < x_min else (k_ws * (x_max - x) if x > x_max else 0.0)
+                wy = k_ws * (y_min - y) if y < y_min else (k_ws * (y_max - y) if y > y_max else 0.0)
+                torques(fx + wx, fy + wy)
+                ts0, ts1 = kin.tau1, kin.tau2
+                total0 = pc0.update(ts0, o0)
+                total1 = pc1.update(ts1, o1)
+                tau0, fault0 = sf0.command(fault, total0)
+                tau1, fault1 = sf1.command(fault, total1)
+                if fault0 is not Fault.NONE:
+                    fault = fault0
+                elif fault1 is not Fault.NONE:
+                    fault = fault1
+                if fault is not Fault.NONE:
+                    # one axis refused: the other must not push alone
+                    tau0 = tau1 = 0.0
+                pc0.applied(tau0)
+                pc1.applied(tau1)
+                # the port's share of what was written: the torques' scale (ramp, saturation, zero)
+                norm_total = total0 * total0 + total1 * total1
+                scale = (tau0 * total0 + tau1 * total1) / norm_total if norm_total > 0.0 else 0.0
+                port_x.applied(fx * scale)
+                port_y.applied(fy * scale)
+                if fault is not active_fault:
+                    if fault is not Fault.NONE:
+                        faults.append((k, fault))
+                    active_fault = fault
+                c0 = tau0 * inv_ratio_K
+                c1 = tau1 * inv_ratio_K
+                if voltage_mode:
+                    command[0] = clip(R * c0 + K * speed0[0][k], supply)
+                    command[1] = clip(R * c1 + K * speed1[0][k], supply)
+                else:
+                    command[0], command[1] = c0, c1
+                device.write(command)
+                q0_c[k], q1_c[k], x_c[k], y_c[k], vx_c[k], vy_c[k] = q0, q1, x, y, vx, vy
+                px, py = renderer.proxy_x, renderer.proxy_y
+                px_c[k], py_c[k], fx_c[k], fy_c[k] = px, py, fx, fy
+                ts0_c[k], ts1_c[k], tau0_c[k], tau1_c[k] = ts0, ts1, tau0, tau1
+                cmd0_c[k], cmd1_c[k] = command[0], command[1]
+                a0_c[k], a1_c[k] = pc0.alpha, pc1.alpha
+                e0_c[k], e1_c[k] = pc0.energy_J, pc1.energy_J
+                ep_c[k] = port_x.energy_J + port_y.energy_J
+                diss_c[k] = pc0.dissipated_J + pc1.dissipated_J
+                fault_col[k] = fault
+                for i, body in enumerate(objects):
+                    object_cols[2 * i][k], object_cols[2 * i + 1][k] = body.position
+                if renderer.touching:
+                    dx, dy = x - px, y - py
+                    stretch = math.sqrt(dx * dx + dy * dy)
+                    # joint-space penetration: dq_i = u_i . (p - p_proxy) / b_i
+                    b1, b2 = kin.b1, kin.b2
+                    d0 = (kin.u1x * dx + kin.u1y * dy) / b1 if b1 != 0.0 else 0.0
+                    d1 = (kin.u2x * dx + kin.u2y * dy) / b2 if b2 != 0.0 else 0.0
+                    depth_rad = math.sqrt(d0 * d0 + d1 * d1)
+                else:
+                    stretch = depth_rad = 0.0
+                depth_m_c[k], depth_rad_c[k] = stretch, depth_rad
+                pc_active = pc0.alpha != 0.0 or pc1.alpha != 0.0
+                peak = tau0 if tau0 * tau0 >= tau1 * tau1 else tau1
+                contacts.update(k, depth_rad, peak, step, pc_active)
+                contacts_task.update(k, stretch, math.sqrt(fx * fx + fy * fy), step, pc_active)
+                tau0_prev, tau1_prev = tau0, tau1
+                ticks = k + 1
+                if recorder is not None and not self.recording_error:
+                    try:
+                        recorder.tick(k)
+                    except Exception as error:  # a full disk must not stop the device: note it, go on
+                        self.recording_error = f"{type(error).__name__}: {error}"
+                overran = pacer.end(k, started)
+        finally:
+            device.stop()
+            gc.unfreeze()
+            if gc_was_enabled:
+                gc.enable()
+            contacts.finish(ticks)
+            contacts_task.finish(ticks)
+            if recorder is not None and not self.recording_error:
+                try:
+                    recorder.finish(ticks)
+                except Exception as error:
+                    self.recording_error = f"{type(error).__name__}: {error}"
+        return PlanarResult(
+            scene=self.name, params=self.params, ticks=ticks, dt_s=self.dt_s,
+            columns={name: np.array(cols[name][:ticks]) for name in names},
+            counts=np.array([c[:ticks] for c in counts_cols], dtype=np.int64).T.reshape(ticks, 2),
+            fault_code=np.array(fault_col[:ticks], dtype=np.int8),
+            speeds={name: np.array([v[0][:ticks], v[1][:ticks]]).T.reshape(ticks, 2) / self._ratio
+                    for name, v in speeds.items()},
+            objects=np.array([c[:ticks] for c in object_cols]).T.reshape(ticks, 2 * len(objects)),
+            faults=faults, contacts=contacts, contacts_task=contacts_task, timing=timing_summary(pacer, ticks),
+            saturated_ticks=self.safety[0].saturated_ticks + self.safety[1].saturated_ticks,
+            substeps=self.substeps, recording_error=self.recording_error)

@@ -1,0 +1,322 @@
+"""Planar virtual worlds simulated in pymunk: a straight wall, a puck in a box, a small maze.
+
+A world is a pymunk space seen from above (no gravity), in metres, kilograms and seconds,
+holding static walls (segments), movable objects and the *proxy*: a small disc that stands for
+the device's end effector in the world. The device never touches the world directly: a virtual
+coupling (:mod:`haptics.planar.coupling`) pulls the proxy towards the end effector and renders
+the pull back to the device. The proxy does not rotate, slides without friction along walls and
+is not slowed by the space's damping (the coupling's damper is its only drag), so at rest
+against a wall it sits where the wall stops it.
+
+Contact settings: pymunk's defaults are scaled for pixels (0.1 of slop); here the slop is 10 um,
+so a proxy resting on a wall overlaps it by at most that. The space's ``damping`` is the table's
+viscous drag on the objects: the fraction of its velocity a free object keeps after one second.
+
+Each world is built again, identically, by :meth:`PlanarWorld.reset`; its geometry
+(:meth:`PlanarWorld.segments`) is what a recording draws.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import pymunk
+
+from estimation import checks
+from estimation.errors import ConfigError
+
+__all__ = ["MazeParams", "MazeWorld", "PlanarWorld", "PuckParams", "PuckWorld", "StraightWall", "WallLaw",
+           "WorldParams"]
+
+#: pymunk collision type of the proxy.
+PROXY = 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class WorldParams:
+    """What every world shares.
+
+    Attributes
+    ----------
+    proxy_radius_m:
+        Radius of the proxy disc (> 0).
+    proxy_mass_kg:
+        Mass of the proxy (> 0): the lighter, the faster it follows the coupling.
+    damping_per_s:
+        The space's damping, fraction of velocity a free object keeps per second (in (0, 1]).
+    collision_slop_m:
+        Overlap pymunk allows between touching shapes (>= 0).
+    iterations:
+        Solver iterations per step (integer >= 1).
+    """
+
+    proxy_radius_m: float = 0.004
+    proxy_mass_kg: float = 0.02
+    damping_per_s: float = 0.3
+    collision_slop_m: float = 1e-5
+    iterations: int = 20
+
+    def __post_init__(self) -> None:
+        checks.positive("proxy_radius_m", self.proxy_radius_m)
+        checks.positive("proxy_mass_kg", self.proxy_mass_kg)
+        checks.positive("damping_per_s", self.damping_per_s)
+        if self.damping_per_s > 1.0:
+            raise ConfigError("damping_per_s", self.damping_per_s, "a fraction in (0, 1]")
+        checks.non_negative("collision_slop_m", self.collision_slop_m)
+        checks.integer_at_least("iterations", self.iterations, 1)
+
+
+def _undamped(body: pymunk.Body, gravity: tuple[float, float], damping: float, dt: float) -> None:
+    pymunk.Body.update_velocity(body, gravity, 1.0, dt)
+
+
+class PlanarWorld(ABC):
+    """A pymunk world with a proxy (module docstring).
+
+    Parameters
+    ----------
+    params:
+        Proxy and space settings.
+    """
+
+    #: Name of the world.
+    name: ClassVar[str]
+
+    def __init__(self, params: WorldParams | None = None) -> None:
+        self.params = params or WorldParams()
+        self.reset(0.0, 0.0)
+
+    def reset(self, x_m: float, y_m: float) -> None:
+        """Build the world again in its initial state, the proxy at rest at ``(x_m, y_m)``."""
+        p = self.params
+        space = pymunk.Space()
+        space.damping = p.damping_per_s
+        space.collision_slop = p.collision_slop_m
+        space.iterations = p.iterations
+        proxy = pymunk.Body(p.proxy_mass_kg, math.inf)
+        proxy.position = (x_m, y_m)
+        proxy.velocity_func = _undamped
+        shape = pymunk.Circle(proxy, p.proxy_radius_m)
+        shape.friction = 1.0  # times each object's own: walls 0, the puck its coefficient
+        shape.collision_type = PROXY
+        space.add(proxy, shape)
+        #: Shapes touching the proxy now.
+        self.touching = 0
+        space.on_collision(PROXY, None, begin=self._begin, separate=self._separate)
+        self.space = space
+        self.proxy = proxy
+        #: The world's movable bodies, in a fixed order.
+        self.objects: list[pymunk.Body] = []
+        for a, b, radius in self.segments():
+            wall = pymunk.Segment(space.static_body, a, b, radius)
+            wall.friction = 0.0
+            wall.elasticity = 0.5
+            space.add(wall)
+        self._add_objects(space)
+
+    def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self.touching += 1
+
+    def _separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self.touching -= 1
+
+    @abstractmethod
+    def segments(self) -> list[tuple[tuple[float, float], tuple[float, float], float]]:
+        """The static walls: ``(a, b, radius)`` per segment, metres."""
+
+    def _add_objects(self, space: pymunk.Space) -> None:  # noqa: B027 - worlds without objects add none
+        """Add the movable objects to ``space`` and to :attr:`objects`."""
+
+    def object_radii(self) -> list[float]:
+        """Radius of each movable object (for drawing), metres."""
+        return []
+
+
+@dataclass(frozen=True, kw_only=True)
+class StraightWallParams:
+    """A straight horizontal wall across the workspace.
+
+    Attributes
+    ----------
+    y_m:
+        Height of the wall's centre line.
+    half_thickness_m:
+        Half its thickness (> 0).
+    x_min_m, x_max_m:
+        Its ends.
+    """
+
+    y_m: float = 0.11
+    half_thickness_m: float = 0.002
+    x_min_m: float = -0.05
+    x_max_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        checks.finite("y_m", self.y_m)
+        checks.positive("half_thickness_m", self.half_thickness_m)
+        if not self.x_max_m > self.x_min_m:
+            raise ConfigError("x_max_m", self.x_max_m, f"more than x_min_m ({self.x_min_m})")
+
+
+class StraightWall(PlanarWorld):
+    """One straight wall above the home position: ``planar-wall``."""
+
+    name = "planar-wall"
+
+    def __init__(self, params: WorldParams | None = None, wall: StraightWallParams | None = None) -> None:
+        self.wall = wall or StraightWallParams()
+        super().__init__(params)
+
+    def segments(self) -> list[tuple[tuple[float, float], tuple[float, float], float]]:
+        w = self.wall
+        return [((w.x_min_m, w.y_m), (w.x_max_m, w.y_m), w.half_thickness_m)]
+
+    @property
+    def surface_y_m(self) -> float:
+        """Where the proxy's centre stops below the wall."""
+        return self.wall.y_m - self.wall.half_thickness_m - self.params.proxy_radius_m
+
+
+class WallLaw:
+    """The same straight wall rendered directly, without a proxy: ``F_y = -(K p + B v_y)`` for a
+    penetration ``p = y - y_s > 0`` past the surface ``y_s`` where the proxy would stop.
+
+    It has the coupling's interface (:class:`haptics.planar.coupling.VirtualCoupling`): after
+    :meth:`render`, ``fx``, ``fy`` are the force on the device, ``proxy_x``, ``proxy_y`` the
+    point on the surface it would be held at, ``touching`` whether it is in the wall.
+    """
+
+    def __init__(self, world: StraightWall, stiffness_N_m: float, damping_Ns_m: float) -> None:
+        self.world = world
+        self._k = checks.non_negative("stiffness_N_m", stiffness_N_m)
+        self._b = checks.finite("damping_Ns_m", damping_Ns_m)
+        self._surface = world.surface_y_m
+        self.reset(0.0, 0.0)
+
+    def reset(self, x_m: float, y_m: float) -> None:
+        self.fx = self.fy = 0.0
+        self.proxy_x, self.proxy_y = x_m, y_m
+        self.touching = 0
+
+    def render(self, x: float, y: float, vx: float, vy: float) -> None:
+        # p = y - y_s
+        p = y - self._surface
+        self.proxy_x = x
+        if p > 0.0:
+            self.fx = 0.0
+            self.fy = -(self._k * p + self._b * vy)
+            self.proxy_y = self._surface
+            self.touching = 1
+        else:
+            self.fx = self.fy = 0.0
+            self.proxy_y = y
+            self.touching = 0
+
+
+def _box(x0: float, y0: float, x1: float, y1: float, r: float) -> list[tuple[tuple[float, float],
+                                                                              tuple[float, float], float]]:
+    corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+    return [(corners[i], corners[(i + 1) % 4], r) for i in range(4)]
+
+
+@dataclass(frozen=True, kw_only=True)
+class PuckParams:
+    """A puck on a table inside a box.
+
+    Attributes
+    ----------
+    radius_m, mass_kg:
+        The puck (> 0).
+    friction:
+        Coulomb friction coefficient between the puck and the proxy (>= 0).
+    elasticity:
+        Restitution of its bounces on the box (in [0, 1]).
+    x_m, y_m:
+        Where it starts, at rest.
+    box:
+        The box's walls: ``(x_min, y_min, x_max, y_max)``, metres.
+    """
+
+    radius_m: float = 0.012
+    mass_kg: float = 0.03
+    friction: float = 0.6
+    elasticity: float = 0.5
+    x_m: float = 0.0
+    y_m: float = 0.105
+    box: tuple[float, float, float, float] = (-0.048, 0.052, 0.048, 0.128)
+
+    def __post_init__(self) -> None:
+        checks.positive("radius_m", self.radius_m)
+        checks.positive("mass_kg", self.mass_kg)
+        checks.non_negative("friction", self.friction)
+        if not 0.0 <= self.elasticity <= 1.0:
+            raise ConfigError("elasticity", self.elasticity, "a number in [0, 1]")
+        x0, y0, x1, y1 = self.box
+        if not (x0 + self.radius_m < self.x_m < x1 - self.radius_m and y0 + self.radius_m < self.y_m < y1 -
+                self.radius_m):
+            raise ConfigError("x_m, y_m", (self.x_m, self.y_m), "a start inside the box")
+
+
+class PuckWorld(PlanarWorld):
+    """A movable puck with mass and friction in a box: ``planar-puck``."""
+
+    name = "planar-puck"
+
+    def __init__(self, params: WorldParams | None = None, puck: PuckParams | None = None) -> None:
+        self.puck_params = puck or PuckParams()
+        super().__init__(params)
+
+    def segments(self) -> list[tuple[tuple[float, float], tuple[float, float], float]]:
+        return _box(*self.puck_params.box, 0.002)
+
+    def _add_objects(self, space: pymunk.Space) -> None:
+        p = self.puck_params
+        body = pymunk.Body(p.mass_kg, pymunk.moment_for_circle(p.mass_kg, 0.0, p.radius_m))
+        body.position = (p.x_m, p.y_m)
+        shape = pymunk.Circle(body, p.radius_m)
+        shape.friction = p.friction
+        shape.elasticity = p.elasticity
+        space.add(body, shape)
+        #: The puck's body.
+        self.puck = body
+        self.objects.append(body)
+
+    def object_radii(self) -> list[float]:
+        return [self.puck_params.radius_m]
+
+
+@dataclass(frozen=True, kw_only=True)
+class MazeParams:
+    """A small maze: walls as ``(x0, y0, x1, y1)`` segments, metres, of one half-thickness.
+
+    The default: a box with two inner walls leaving a gap at alternate ends, an S-shaped corridor
+    2 cm wide through three rows.
+    """
+
+    walls: Sequence[tuple[float, float, float, float]] = field(default_factory=lambda: (
+        (-0.046, 0.056, 0.046, 0.056), (0.046, 0.056, 0.046, 0.124), (0.046, 0.124, -0.046, 0.124),
+        (-0.046, 0.124, -0.046, 0.056), (-0.046, 0.079, 0.022, 0.079), (-0.022, 0.101, 0.046, 0.101)))
+    half_thickness_m: float = 0.002
+
+    def __post_init__(self) -> None:
+        if not self.walls or any(len(w) != 4 for w in self.walls):
+            raise ConfigError("walls", self.walls, "a non-empty sequence of (x0, y0, x1, y1)")
+        checks.positive("half_thickness_m", self.half_thickness_m)
+
+
+class MazeWorld(PlanarWorld):
+    """A small maze of static walls: ``planar-maze``."""
+
+    name = "planar-maze"
+
+    def __init__(self, params: WorldParams | None = None, maze: MazeParams | None = None) -> None:
+        self.maze = maze or MazeParams()
+        super().__init__(params)
+
+    def segments(self) -> list[tuple[tuple[float, float], tuple[float, float], float]]:
+        r = self.maze.half_thickness_m
+        return [((x0, y0), (x1, y1), r) for x0, y0, x1, y1 in self.maze.walls]
