@@ -1,0 +1,223 @@
+"""Z-width maps: a grid of wall stiffness and damping swept for one or more velocity sources.
+
+The grid is ``K`` log-spaced from ``k_low`` to ``k_high`` (N m/rad) and ``B`` linear from
+``b_low`` to ``b_high`` (N m s/rad, negative values allowed); every point is
+:func:`haptics.zwidth.run_point` (two probes, classified stable or unstable).
+
+What a map reports, per velocity source:
+
+* the **boundary**: for each B, the largest K of the grid below which every grid K is stable
+  (``None`` where even the lowest K is unstable);
+* the **area** of its stable region in the plane of ``log10 K`` and ``B``: the stable points,
+  each standing for its grid cell of ``dlog10K x dB``, in decades x mN m s/rad;
+* between two sources, the area stable for one and not the other, both ways.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from estimation import estimator_names
+from estimation.errors import ConfigError
+from haptics.config import DeviceConfig
+from haptics.sweep import Progress, run_tasks
+from haptics.zwidth import PROBES, PointResult, PointTask, ProbeParams, run_point
+
+__all__ = ["Grid", "ZWidthMap", "parse_grid", "sweep"]
+
+_GRID_FORM = "K_LOW:K_HIGH:N_K,B_LOW:B_HIGH:N_B (N m/rad, N m s/rad; 0 < K_LOW < K_HIGH, B_LOW < B_HIGH, N >= 2)"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Grid:
+    """The swept plane: K log-spaced (N m/rad), B linear (N m s/rad)."""
+
+    k_low_Nm_rad: float = 0.01
+    k_high_Nm_rad: float = 10.0
+    n_k: int = 20
+    b_low_Nms_rad: float = -0.001
+    b_high_Nms_rad: float = 0.0035
+    n_b: int = 10
+
+    def __post_init__(self) -> None:
+        ok = (0.0 < self.k_low_Nm_rad < self.k_high_Nm_rad and math.isfinite(self.k_high_Nm_rad)
+              and math.isfinite(self.b_low_Nms_rad) and math.isfinite(self.b_high_Nms_rad)
+              and self.b_low_Nms_rad < self.b_high_Nms_rad
+              and all(isinstance(n, int) and not isinstance(n, bool) and n >= 2 for n in (self.n_k, self.n_b)))
+        if not ok:
+            raise ConfigError("grid", self.spec(), _GRID_FORM)
+
+    def spec(self) -> str:
+        """The grid as the command line writes it."""
+        return (f"{self.k_low_Nm_rad:g}:{self.k_high_Nm_rad:g}:{self.n_k},"
+                f"{self.b_low_Nms_rad:g}:{self.b_high_Nms_rad:g}:{self.n_b}")
+
+    def stiffness(self) -> NDArray[np.float64]:
+        """The K values, N m/rad."""
+        return np.geomspace(self.k_low_Nm_rad, self.k_high_Nm_rad, self.n_k)
+
+    def damping(self) -> NDArray[np.float64]:
+        """The B values, N m s/rad."""
+        return np.linspace(self.b_low_Nms_rad, self.b_high_Nms_rad, self.n_b)
+
+    @property
+    def cell_area(self) -> float:
+        """Area one point stands for, decades x mN m s/rad."""
+        d_log_k = math.log10(self.k_high_Nm_rad / self.k_low_Nm_rad) / (self.n_k - 1)
+        return d_log_k * 1e3 * (self.b_high_Nms_rad - self.b_low_Nms_rad) / (self.n_b - 1)
+
+
+def parse_grid(text: str) -> Grid:
+    """A :class:`Grid` from ``K_LOW:K_HIGH:N_K,B_LOW:B_HIGH:N_B``.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``grid``, the text and the expected form.
+    """
+    try:
+        k_part, b_part = text.split(",")
+        k_lo, k_hi, n_k = k_part.split(":")
+        b_lo, b_hi, n_b = b_part.split(":")
+        values = float(k_lo), float(k_hi), int(n_k), float(b_lo), float(b_hi), int(n_b)
+    except ValueError:
+        raise ConfigError("grid", text, _GRID_FORM) from None
+    try:
+        return Grid(k_low_Nm_rad=values[0], k_high_Nm_rad=values[1], n_k=values[2], b_low_Nms_rad=values[3],
+                    b_high_Nms_rad=values[4], n_b=values[5])
+    except ConfigError:
+        raise ConfigError("grid", text, _GRID_FORM) from None
+
+
+@dataclass
+class ZWidthMap:
+    """A swept map: every point's result, in the order (source, K, B)."""
+
+    sources: tuple[str, ...]
+    grid: Grid
+    passivity: bool
+    seed: int
+    points: list[PointResult]
+    elapsed_s: float
+
+    def stable(self, source: str) -> NDArray[np.bool_]:
+        """Verdicts of ``source`` as an array ``[i_K, i_B]``."""
+        i = self.sources.index(source)
+        out = np.zeros((self.grid.n_k, self.grid.n_b), dtype=bool)
+        for p in self.points:
+            if p.index[0] == i:
+                out[p.index[1], p.index[2]] = p.stable
+        return out
+
+    def boundary(self, source: str) -> list[float | None]:
+        """Per B, the largest grid K below which every grid K is stable (``None``: not even the lowest)."""
+        stable, k = self.stable(source), self.grid.stiffness()
+        out: list[float | None] = []
+        for j in range(self.grid.n_b):
+            run = 0
+            while run < self.grid.n_k and stable[run, j]:
+                run += 1
+            out.append(float(k[run - 1]) if run else None)
+        return out
+
+    def area(self, source: str) -> float:
+        """Stable area, decades x mN m s/rad."""
+        return float(self.stable(source).sum()) * self.grid.cell_area
+
+    def area_between(self, a: str, b: str) -> tuple[float, float]:
+        """Area stable for ``a`` and not ``b``, and for ``b`` and not ``a`` (decades x mN m s/rad)."""
+        sa, sb = self.stable(a), self.stable(b)
+        cell = self.grid.cell_area
+        return float((sa & ~sb).sum()) * cell, float((sb & ~sa).sum()) * cell
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON summary."""
+        pairs = {}
+        for i, a in enumerate(self.sources):
+            for b in self.sources[i + 1:]:
+                only_a, only_b = self.area_between(a, b)
+                pairs[f"{a}|{b}"] = {f"{a}_only": round(only_a, 6), f"{b}_only": round(only_b, 6)}
+        return {
+            "grid": {"spec": self.grid.spec(), "stiffness_Nm_rad": [float(x) for x in self.grid.stiffness()],
+                     "damping_Nms_rad": [float(x) for x in self.grid.damping()],
+                     "cell_area_decade_mNms_rad": self.grid.cell_area},
+            "passivity": "on" if self.passivity else "off",
+            "seed": self.seed,
+            "points": len(self.points),
+            "elapsed_s": round(self.elapsed_s, 3),
+            "sources": {s: {"stable_points": int(self.stable(s).sum()),
+                            "area_decade_mNms_rad": round(self.area(s), 6),
+                            "boundary_Nm_rad": self.boundary(s)} for s in self.sources},
+            "area_between": pairs,
+        }
+
+    def write_csv(self, path: Path) -> None:
+        """Every point, one row: coordinates, verdict and each probe's measurements."""
+        probe_cols = [f"{p}_{c}" for p in PROBES for c in ("reason", "amplitude_early_rad", "amplitude_late_rad",
+                                                            "growth_per_s", "contacts")]
+        with path.open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["source", "i_K", "i_B", "K_Nm_rad", "B_Nms_rad", "stable", "reason", *probe_cols])
+            for p in self.points:
+                row: list[Any] = [p.source, p.index[1], p.index[2], repr(p.stiffness_Nm_rad),
+                                  repr(p.damping_Nms_rad), int(p.stable), p.reason]
+                for v in p.probes:
+                    row += [v.reason, repr(v.amplitude_early_rad), repr(v.amplitude_late_rad),
+                            repr(v.growth_per_s), v.contacts]
+                w.writerow(row)
+
+    def table(self) -> str:
+        """The boundaries (rows: B) and the areas, as text."""
+        header = ["B (mN m s/rad)", *(f"K_max {s}" for s in self.sources)]
+        rows = []
+        bounds = [self.boundary(s) for s in self.sources]
+        for j, b in enumerate(self.grid.damping()):
+            rows.append([f"{1e3 * b:+.3f}", *("-" if bd[j] is None else f"{bd[j]:.4g}" for bd in bounds)])
+        widths = [max(len(r[c]) for r in [header, *rows]) for c in range(len(header))]
+        lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in [header, *rows]]
+        lines.append("stable area (decades x mN m s/rad), of the grid's "
+                     f"{self.grid.cell_area * self.grid.n_k * self.grid.n_b:.3f}:")
+        for s in self.sources:
+            lines.append(f"  {s:<18} {self.area(s):7.3f}  ({int(self.stable(s).sum())} of "
+                         f"{self.grid.n_k * self.grid.n_b} points)")
+        for i, a in enumerate(self.sources):
+            for b in self.sources[i + 1:]:
+                only_a, only_b = self.area_between(a, b)
+                lines.append(f"  between {a} and {b}: {only_a:.3f} stable only with {a}, {only_b:.3f} only with {b}")
+        return "\n".join(lines)
+
+
+def sweep(sources: tuple[str, ...], grid: Grid, config: DeviceConfig, *, probe: ProbeParams | None = None,
+          passivity: bool = False, seed: int = 0, workers: int | None = None, scheduler: str | None = None,
+          progress: bool = False) -> ZWidthMap:
+    """Sweep ``grid`` for every source on ``config`` (see the module docstring).
+
+    Raises
+    ------
+    ConfigError
+        For an unknown source, a bad seed, worker count or scheduler.
+    """
+    names = estimator_names()
+    for s in sources:
+        if s not in names:
+            raise ConfigError("velocity", s, f"one of {', '.join(names)}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError("seed", seed, "an integer >= 0")
+    probe = probe or ProbeParams()
+    tasks = [PointTask(source=s, stiffness_Nm_rad=float(k), damping_Nms_rad=float(b), index=(i, ik, ib), seed=seed,
+                       config=config, probe=probe, passivity=passivity)
+             for i, s in enumerate(sources) for ik, k in enumerate(grid.stiffness())
+             for ib, b in enumerate(grid.damping())]
+    bar = Progress(len(tasks), "zwidth") if progress else None
+    start = time.perf_counter()
+    points = run_tasks(run_point, tasks, workers=workers, scheduler=scheduler, progress=bar)
+    return ZWidthMap(sources=tuple(sources), grid=grid, passivity=passivity, seed=seed, points=points,
+                     elapsed_s=time.perf_counter() - start)
