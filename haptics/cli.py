@@ -79,6 +79,10 @@ def _parser() -> argparse.ArgumentParser:
                      help="estimator the passivity observer uses (default: the velocity source)")
     run.add_argument("--duration", type=_positive_float, help="seconds to run (default: the scene's)")
     run.add_argument("--realtime", action="store_true", help="pace ticks to the wall clock (default: lockstep)")
+    run.add_argument("--device", default="sim", metavar="sim|serial:PORT",
+                     help="the simulated device, or a board on a serial port (default: %(default)s)")
+    run.add_argument("--clock", choices=("board", "host"),
+                     help="with a board and --realtime: pace on its frames or the host clock (default: board)")
     run.add_argument("--rate", type=_positive_float, help="loop rate in Hz (default: the config's tick, 1000)")
     run.add_argument("--config", type=Path,
                      help="device TOML file; its sections replace the scene's device's (default: none)")
@@ -170,6 +174,7 @@ def _shadows(text: str, source: str) -> tuple[str, ...] | None:
 
 def _run(args: argparse.Namespace) -> int:
     from haptics.config import MIN_SUBSTEPS, SimulationParams
+    from haptics.link_run import link_loop, serial_port
     from haptics.loop import LoopParams
     from haptics.passivity import PassivityParams
     from haptics.run_report import format_summary
@@ -183,8 +188,9 @@ def _run(args: argparse.Namespace) -> int:
         substeps = max(MIN_SUBSTEPS, round(tick / config.simulation.physics_step_s))
         config = dataclasses.replace(config, simulation=SimulationParams(tick_s=tick, physics_step_s=tick / substeps))
     params = LoopParams(velocity=args.velocity, shadows=_shadows(args.shadow, args.velocity),
-                        observer_velocity=args.observer_velocity, realtime=args.realtime,
+                        observer_velocity=args.observer_velocity, realtime=args.realtime, clock=args.clock,
                         passivity=PassivityParams(enabled=args.passivity == "on"))
+    port = serial_port(args.device)
     recording = None
     if args.record is not None:
         from haptics.recording import RecordingParams
@@ -193,7 +199,10 @@ def _run(args: argparse.Namespace) -> int:
         if args.spawn and not spawn:
             print("haptics: no display here: recording to the file only", file=sys.stderr)
         recording = RecordingParams(path=args.record, spawn=spawn)
-    loop = sc.loop(params, config=config, seed=args.seed, recording=recording)
+    if port is None:
+        loop = sc.loop(params, config=config, seed=args.seed, recording=recording)
+    else:
+        loop = link_loop(sc, port, params, config=config, recording=recording)
     stopped = []
 
     def stop(signum: int, _frame: object) -> None:
@@ -208,6 +217,8 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        if port is not None:
+            loop.device.close()
     result.scene = sc.name
     summary = result.summary()
     print(json.dumps(summary) if args.json else format_summary(summary))

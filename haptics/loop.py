@@ -14,12 +14,17 @@ One tick, in order (``HapticLoop.run``):
    voltage ``R i + K w_hat`` that drives that current at the estimated speed) and is written;
 8. everything is stored into preallocated columns.
 
-The same code runs lockstep (a simulated device, ticks back to back) or in real time (paced to
-the wall clock; see :mod:`haptics.pacing`). Per tick it allocates nothing and does no numpy
-scalar maths; the garbage collector is off while the loop runs. Nothing in it raises: faults
-become zero torque and events (:mod:`haptics.safety`), a recording that fails (a full disk)
-stops recording and is reported, and whatever ends the run, the device is told to stop (zero
-command) on the way out.
+The same code runs lockstep (a simulated device, ticks back to back), in real time (paced to
+the wall clock; see :mod:`haptics.pacing`), or on a device's own clock: a board over a link
+(:class:`~haptics.serial_device.SerialDevice`, ``has_clock``) whose read blocks until its next
+frame paces the loop, lockstep or with ``clock="board"``; ``clock="host"`` paces it on the wall
+clock instead. Such a device's :class:`~haptics.link_stats.LinkStats` (``device.link``) add
+their columns to the run's and their summary to its ``--json`` object (``link``).
+
+Per tick it allocates nothing (a link's reads aside) and does no numpy scalar maths; the
+garbage collector is off while the loop runs. Nothing in it raises: faults become zero torque
+and events (:mod:`haptics.safety`), a recording that fails (a full disk) stops recording and is
+reported, and whatever ends the run, the device is told to stop (zero command) on the way out.
 
 With a simulated device the loop also keeps the truth: the true handle speed and the *true*
 energy at the port, ``E_true(n) = E_true(n-1) - tau(n-1) (theta(n) - theta(n-1))``, the work
@@ -41,6 +46,7 @@ from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.contacts import ContactTracker
 from haptics.driver import DriveMode, clip
+from haptics.link_stats import LINK_COLUMNS, LinkStats
 from haptics.pacing import Pacer, timing_summary
 from haptics.passivity import PassivityController, PassivityParams
 from haptics.safety import Fault, SafetyParams, SafetySupervisor
@@ -53,7 +59,12 @@ __all__ = ["Device", "HapticLoop", "LoopParams", "RunResult"]
 
 
 class Device(Protocol):
-    """What the loop needs of a device (simulated or real)."""
+    """What the loop needs of a device (simulated or real).
+
+    Optional: ``has_clock = True`` for a device whose :meth:`read` blocks until its next sample
+    (its clock paces the loop), ``link`` for its :class:`~haptics.link_stats.LinkStats`, the
+    ``true_*`` lists of a simulated device.
+    """
 
     n_joints: int
     dt_s: float
@@ -81,6 +92,10 @@ class LoopParams:
         Name of the estimator whose speed the passivity observer uses; ``None``: the source.
     realtime:
         Pace ticks to the wall clock (else lockstep).
+    clock:
+        With a device that has its own clock: ``"board"`` (its frames pace the loop, the
+        default), or ``"host"`` (with ``realtime``, the wall clock paces it and each tick takes
+        the device's next frame). ``None``: the device's clock if it has one.
     passivity, safety:
         Their settings.
     """
@@ -89,6 +104,7 @@ class LoopParams:
     shadows: tuple[str, ...] | None = None
     observer_velocity: str | None = None
     realtime: bool = False
+    clock: str | None = None
     passivity: PassivityParams = field(default_factory=PassivityParams)
     safety: SafetyParams = field(default_factory=SafetyParams)
 
@@ -102,12 +118,15 @@ class LoopParams:
                 raise ConfigError("shadows", name, expected)
         if self.observer_velocity is not None and self.observer_velocity not in names:
             raise ConfigError("observer_velocity", self.observer_velocity, expected)
+        if self.clock not in (None, "host", "board"):
+            raise ConfigError("clock", self.clock, "host or board")
 
     def describe(self) -> dict[str, Any]:
         """The settings a recording keeps (flat, for its properties)."""
         return {"velocity": self.velocity, "estimators": ",".join(self.estimator_order()),
                 "observer_velocity": self.observer_velocity or self.velocity,
-                "passivity": "on" if self.passivity.enabled else "off", "realtime": self.realtime}
+                "passivity": "on" if self.passivity.enabled else "off", "realtime": self.realtime,
+                "clock": self.clock or "default"}
 
     def estimator_order(self) -> list[str]:
         """Source first, then the shadows (the observer's estimator among them if it is neither)."""
@@ -143,6 +162,7 @@ class RunResult:
     saturated_ticks: int
     has_truth: bool
     recording_error: str = ""
+    link: dict[str, Any] | None = None
 
     def summary(self) -> dict[str, Any]:
         """The run summarised, as the ``--json`` object of ``haptics run``."""
@@ -178,6 +198,8 @@ class RunResult:
         }
         if self.recording_error:
             out["recording_error"] = self.recording_error
+        if self.link is not None:
+            out["link"] = self.link
         if self.has_truth:
             out["energy"]["true_J"] = _r(_last(c["energy_true_J"]))
             out["energy"]["true_min_J"] = _r(float(c["energy_true_J"].min(initial=0.0)))
@@ -245,6 +267,11 @@ class HapticLoop:
         self.safety = SafetySupervisor(self.params.safety, self.dt_s, config.encoder.counts_per_rev, torque_limit)
         self.contacts = ContactTracker(self.dt_s)
         self._truth = hasattr(device, "true_motor_angle")
+        has_clock = getattr(device, "has_clock", False)
+        if self.params.clock == "board" and not has_clock:
+            raise ConfigError("clock", "board", "a device with its own clock (a board: --device serial:PORT)")
+        self._device_clock = has_clock and (self.params.clock != "host" or not self.params.realtime)
+        self.link: LinkStats | None = getattr(device, "link", None)
         self.recorder = recorder
         #: Why recording stopped during the last run ("" if it did not); the run went on.
         self.recording_error = ""
@@ -263,6 +290,9 @@ class HapticLoop:
             raise ConfigError("duration", duration_s, f"at least one tick ({self.dt_s} s)")
         self.recording_error = ""
         device, scene, pc, safety, contacts = self.device, self.scene, self.passivity, self.safety, self.contacts
+        link = self.link
+        if link is not None:
+            link.start(n)
         device.reset()
         scene.reset()
         pc.reset()
@@ -273,14 +303,18 @@ class HapticLoop:
         # preallocated Python lists (a list store costs a fifth of a numpy one), made arrays at the end
         names = COLUMNS + (TRUTH_COLUMNS if self._truth else ())
         cols = {name: [0.0] * n for name in names}
+        if link is not None:
+            names += LINK_COLUMNS
+            cols.update(link.columns)
         counts_col = [0] * n
         fault_col = [0] * n
         speeds = {name: [0.0] * n for name in self.names}
         faults: list[tuple[int, Fault]] = []
-        pacer = Pacer(round(self.dt_s * 1e9), n, realtime=self.params.realtime)
+        pacer = Pacer(round(self.dt_s * 1e9), n, realtime=self.params.realtime, device_clock=self._device_clock)
         recorder = self.recorder
         if recorder is not None:
-            recorder.start({**cols, "counts": counts_col, "fault": fault_col}, speeds, contacts, faults, self._truth)
+            recorder.start({**cols, "counts": counts_col, "fault": fault_col}, speeds, contacts, faults, self._truth,
+                           link=link)
         stop = self._stop
         stop[0] = False
         ticks = 0
@@ -317,8 +351,9 @@ class HapticLoop:
             for k in range(n):
                 if stop[0]:
                     break
-                started = pacer.begin(k)
+                # a device with its own clock blocks in read: the tick starts with its sample
                 sample = device.read()[0]
+                started = pacer.begin(k)
                 # the device overwrites its sample in place: store it before writing
                 t_c[k] = sample.t_s
                 counts_col[k] = sample.counts
@@ -403,4 +438,5 @@ class HapticLoop:
                          speeds={name: np.array(v[:ticks]) / self._ratio for name, v in speeds.items()},
                          faults=faults, contacts=contacts, timing=timing_summary(pacer, ticks),
                          saturated_ticks=safety.saturated_ticks, has_truth=truth,
-                         recording_error=self.recording_error)
+                         recording_error=self.recording_error,
+                         link=link.summary(ticks) if link is not None else None)

@@ -10,8 +10,12 @@ Missed periods: a tick whose work ends after the boundary it should have ended b
 first boundary after the overrun ended, and the tick index still advances by one per tick run
 (the device's time is its own ticks, ``tick * dt``). Overruns and skipped periods are counted.
 
-Telemetry per tick: the execution time (start of the tick's work to its end) and the period
-(start to start), in ns, into preallocated lists.
+A device with its own clock (a board over a link, ``device_clock``): the device's read blocks
+until its next frame, so the board's clock paces the ticks and the pacer never waits. An overrun
+is then a tick whose work outlasts the period (the next frame is already waiting).
+
+Telemetry per tick: the execution time (start of the tick's work, once its sample is in hand, to
+its end) and the period (start to start), in ns, into preallocated lists.
 """
 
 from __future__ import annotations
@@ -27,11 +31,13 @@ _SLEEP_MARGIN_NS = 1_500_000
 
 
 class Pacer:
-    """Paces ``n`` ticks at ``period_ns`` (real time) or back to back (lockstep)."""
+    """Paces ``n`` ticks at ``period_ns`` (real time), back to back (lockstep), or on the device's
+    own clock (``device_clock``: no wait here; ``realtime`` is then ignored)."""
 
-    def __init__(self, period_ns: int, n: int, *, realtime: bool) -> None:
+    def __init__(self, period_ns: int, n: int, *, realtime: bool, device_clock: bool = False) -> None:
         self.period_ns = period_ns
-        self.realtime = realtime
+        self.realtime = realtime and not device_clock
+        self.device_clock = device_clock
         self.exec_ns = [0] * n
         self.period_actual_ns = [0] * n
         self.overruns = 0
@@ -55,6 +61,10 @@ class Pacer:
         whether the tick overran its deadline."""
         now = time.perf_counter_ns()
         self.exec_ns[k] = now - started_ns
+        if self.device_clock:
+            overran = now - started_ns > self.period_ns
+            self.overruns += overran
+            return overran
         if not self.realtime:
             return False
         period = self.period_ns
@@ -84,18 +94,18 @@ def _stats_us(values: np.ndarray) -> dict[str, float]:
 
 def timing_summary(pacer: Pacer, ticks: int) -> dict[str, Any]:
     """min/mean/p99/max of execution time and period (us), overruns, skipped periods, and in
-    real time the p99 of the period's error from nominal."""
+    real time (host or device clock) the p99 of the period's error from nominal."""
     exec_ns = np.asarray(pacer.exec_ns[:ticks], dtype=np.float64)
     period_ns = np.asarray(pacer.period_actual_ns[1:ticks], dtype=np.float64)
     summary: dict[str, Any] = {
-        "mode": "realtime" if pacer.realtime else "lockstep",
+        "mode": "board" if pacer.device_clock else ("realtime" if pacer.realtime else "lockstep"),
         "nominal_period_us": pacer.period_ns / 1e3,
         "execution_us": _stats_us(exec_ns),
         "period_us": _stats_us(period_ns),
         "overruns": pacer.overruns,
         "skipped_periods": pacer.skipped_periods,
     }
-    if pacer.realtime and period_ns.size:
+    if (pacer.realtime or pacer.device_clock) and period_ns.size:
         error = np.abs(period_ns - pacer.period_ns) / 1e3
         summary["period_error_p99_us"] = round(float(np.percentile(error, 99)), 3)
     return summary

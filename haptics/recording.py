@@ -25,11 +25,16 @@ Entities (all on the ``tick`` sequence timeline and the ``time`` duration timeli
 * ``device/handle``: the handle's rotation (a transform every ``pose_every`` ticks), under it the
   handle's geometry; ``scene``: the scene's static geometry;
 * ``events/contacts``: one row per contact at its onset tick, its statistics as values and a text
-  line; ``events/faults``: one row per fault onset.
+  line; ``events/faults``: one row per fault onset;
+* over a device link only: ``link``, per tick the link event code (0 for a fresh frame, see
+  :class:`haptics.link_stats.LinkEvent`), the command-to-feedback latency (us, NaN on ticks that
+  acknowledged no new command) and the frames waiting; ``events/link``: one row per link event
+  onset.
 
 Properties: ``config`` (every device parameter, ``section.key``), ``estimator_setup`` (what the
 estimators believed: tick, counts per rev, motor constants, inertia), ``run`` (scene, velocity
-source, estimators, passivity, seed).
+source, estimators, passivity, seed); over a link, ``link`` at the end: the link's counters
+(frames, CRC errors, gaps, frames lost, timeouts, disconnects, ...) and latency.
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ import rerun.blueprint as rrb
 from estimation import checks
 from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
+from haptics.link_stats import LINK_COLUMNS, LinkStats
 from haptics.safety import Fault
 
 __all__ = ["APPLICATION_ID", "SIGNALS", "Recorder", "RecordingParams", "blueprint", "sidecar_path"]
@@ -181,6 +187,8 @@ class Recorder:
             rec.log(entity, rr.SeriesLines(names=series), static=True)
         rec.log("signals/speed", rr.SeriesLines(names=["true", *estimators]), static=True)
         rec.log("signals/torque/contacts", rr.SeriesPoints(markers=["diamond"], marker_sizes=[6.0]), static=True)
+        if self._link is not None:
+            rec.log("link", rr.SeriesLines(names=["link event code", "latency (us)", "frames waiting"]), static=True)
         self._send_geometry()
         rec.send_blueprint(blueprint())
 
@@ -219,10 +227,13 @@ class Recorder:
     # -- the run ------------------------------------------------------------------------------
 
     def start(self, columns: dict[str, list], speeds: dict[str, list], contacts: Any,
-              faults: list[tuple[int, Fault]], has_truth: bool) -> None:
-        """Take the loop's preallocated columns (lists, filled tick by tick)."""
+              faults: list[tuple[int, Fault]], has_truth: bool, link: LinkStats | None = None) -> None:
+        """Take the loop's preallocated columns (lists, filled tick by tick) and, over a link, its
+        statistics (whose columns are among ``columns``)."""
         self._columns, self._speeds = columns, speeds
         self._contacts, self._faults, self._truth = contacts, faults, has_truth
+        self._link = link
+        self._link_sent = 0
         self._sent = 0  # ticks sent so far
         self._pending: list[tuple[int, int, str]] = []  # (start, end, part) still to send
         self._events_sent = 0
@@ -247,12 +258,19 @@ class Recorder:
             self._sent = ticks
             while self._pending:
                 self._send_part(*self._pending.pop(0))
+        if self._link is not None:
+            summary = self._link.summary(ticks)
+            counters = {k: v for k, v in summary.items() if isinstance(v, int | float)}
+            counters.update({f"latency_us.{k}": v for k, v in (summary["latency_us"] or {}).items()})
+            self.rec.send_property("link", rr.AnyValues(**counters))
         self.rec.flush()
         self.rec.disconnect()
         sidecar_path(self.params.path).unlink(missing_ok=True)
 
     def _queue(self, a: int, b: int) -> None:
         parts = [*SIGNALS, "signals/speed", "device/handle", "events", "flush"]
+        if self._link is not None:
+            parts.insert(-1, "link")
         self._pending.extend((a, b, part) for part in parts)
 
     def _send_part(self, a: int, b: int, part: str) -> None:
@@ -265,6 +283,9 @@ class Recorder:
             if part in SIGNALS:
                 names = [c for c in SIGNALS[part] if c in cols]
                 data = np.array([cols[c][a:b] for c in names], dtype=np.float64).T
+                rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
+            elif part == "link":
+                data = np.array([cols[c][a:b] for c in LINK_COLUMNS], dtype=np.float64).T
                 rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
             elif part == "signals/speed":
                 truth = cols["true_speed_rad_s"][a:b] if self._truth else [math.nan] * (b - a)
@@ -308,7 +329,9 @@ class Recorder:
     def _send_events(self) -> None:
         rec = self.rec
         events = self._contacts.events
-        if len(events) == self._events_sent and len(self._faults) == self._faults_sent:
+        link_events = self._link.events if self._link is not None else []
+        if len(events) == self._events_sent and len(self._faults) == self._faults_sent and len(
+                link_events) == self._link_sent:
             return
         for event in events[self._events_sent:]:
             stats = self._contact_errors(event.onset_tick, event.release_tick or event.onset_tick)
@@ -325,6 +348,11 @@ class Recorder:
             rec.log("events/faults", rr.AnyValues(kind=fault.label, code=int(fault)),
                     rr.TextLog(f"fault: {fault.label} at tick {tick}", level="WARN"))
         self._faults_sent = len(self._faults)
+        for tick, event in link_events[self._link_sent:]:
+            self._at(tick)
+            rec.log("events/link", rr.AnyValues(kind=event.label, code=int(event)),
+                    rr.TextLog(f"link: {event.label} at tick {tick}", level="WARN"))
+        self._link_sent = len(link_events)
         rec.reset_time()
 
     def _contact_errors(self, onset: int, release: int) -> dict[str, float]:

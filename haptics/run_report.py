@@ -11,6 +11,21 @@ def _stats(s: dict[str, float]) -> str:
     return f"min {s['min']:.1f}  mean {s['mean']:.1f}  p99 {s['p99']:.1f}  max {s['max']:.1f} us"
 
 
+def _link(link: dict[str, Any]) -> list[str]:
+    latency = link["latency_us"]
+    lat = (f"latency median {latency['median']:.1f}  p99 {latency['p99']:.1f}  max {latency['max']:.1f} us"
+           if latency else "latency -")
+    kinds = ", ".join(f"{ev['kind']} at tick {ev['tick']}" for ev in link["events"][:5]) or "none"
+    return [
+        f"link            frames {link['frames']}, lost {link['frames_lost']} ({link['lost_pct']:.3f} %), "
+        f"CRC errors {link['crc_errors']}, gaps {link['gaps']}, timeouts {link['timeouts']}, "
+        f"disconnects {link['disconnects']}, reconnects {link['reconnects']}",
+        f"                stale ticks {link['stale_ticks']}, watchdog {link['watchdog']}, {lat}, "
+        f"backlog max {link['backlog_max']}",
+        f"                events: {kinds}",
+    ]
+
+
 def format_summary(summary: dict[str, Any]) -> str:
     """``summary`` (from :meth:`haptics.loop.RunResult.summary`) as a few aligned lines."""
     s = summary
@@ -44,4 +59,6 @@ def format_summary(summary: dict[str, Any]) -> str:
     lines.append(f"                    period    {_stats(t['period_us'])}")
     extra = f", p99 period error {t['period_error_p99_us']:.1f} us" if "period_error_p99_us" in t else ""
     lines.append(f"                    overruns {t['overruns']}, skipped periods {t['skipped_periods']}{extra}")
+    if "link" in s:
+        lines.extend(_link(s["link"]))
     return "\n".join(lines)

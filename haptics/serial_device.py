@@ -321,18 +321,16 @@ class SerialDevice:
         """Stop the motors and handshake with ``RESTART`` (the board's clock and counts restart at
         zero; an emulator restarts its plant too). If the board does not answer, the run starts
         with the link down and the restart happens at the reconnection. Never raises."""
-        self.link.start(len(self.link.event))
         self._restart_pending = True
         self._last_ack = -1
         self._last_read_ns = time.perf_counter_ns()
         for s in self.samples:
             s.t_s, s.counts, s.current_A, s.voltage_V, s.status, s.edge_t_s = 0.0, 0, 0.0, 0.0, 0, -math.inf
+        self._connected = False
         if self._ser is None:
             self._reconnect()
-            return
-        self._connected = False
-        if self._handshake(restart=True) is None and self._ser is not None:
-            self._connected = False
+        else:
+            self._handshake(restart=True)
 
     def stop(self) -> None:
         """Motors off (a COMMAND without ``ENABLE``); the port stays open."""
