@@ -12,16 +12,16 @@ and the device receives the opposite of its mean over the tick, ``F = -(1/n) sum
 impulse the proxy received, given back, so the coupling exchanges momentum between device and
 world exactly. Default: 2 substeps of 0.5 ms.
 
-Stability (the documented bound). On the device side the coupling is a sampled spring and
-damper of a one-tick zero-order hold; with the hand's damping ``b_h`` on the end effector, a
-sampled spring is stable for about ``k < 2 (b_h + b) / T`` (Gil, Avello, Rubio, Florez, IEEE
-TCST 2004, large-mass form), 8000 N/m for the default hand (2 N s/m) and coupling damping
-(2 N s/m) at 1 kHz; the passive form (Colgate and Schenkel), ``k < 2 b_h / T`` with no credit for
-the damper on a noisy estimated speed, is 4000 N/m. On the world's side pymunk's semi-implicit
-Euler on the proxy needs ``h sqrt(k / m_proxy) < 2``: 10 800 N/m at 0.5 ms for the 20 g proxy.
-The default, 500 N/m and 2 N s/m, is well inside both: for a firmer feel raise ``k`` up to
-about a quarter of the first bound. The passivity observer on the coupling port (the loop)
-flags a gain beyond it: its energy goes negative and keeps falling.
+Stability (the documented bound). On the device side the coupling is a sampled spring of a
+one-tick zero-order hold on the end effector, which the hand damps by ``b_h``; it stays passive
+for ``k < 2 b_h / T`` (Colgate and Schenkel, J. Robotic Systems 1997), 4000 N/m for the default
+hand (2 N s/m) at 1 kHz. The coupling's own damper earns no credit: it acts on an estimated
+speed, late by about half a tick. Measured on ``planar-wall`` (encoder velocity, passivity
+controller off): 4000 N/m stays bounded, 5000 N/m oscillates, saturates and runs away.
+On the world's side pymunk's semi-implicit Euler on the proxy needs ``h sqrt(k / m_proxy) < 2``,
+320 000 N/m at 0.5 ms for the 20 g proxy: the device side binds first. The default, 500 N/m
+and 2 N s/m, is a factor 8 inside. The passivity observer on the coupling port (the loop) flags
+a gain beyond the bound: its energy goes negative and keeps falling.
 """
 
 from __future__ import annotations
@@ -57,9 +57,10 @@ class CouplingParams:
         checks.non_negative("damping_Ns_m", self.damping_Ns_m)
         checks.integer_at_least("substeps", self.substeps, 1)
 
-    def stability_bound_N_m(self, hand_damping_Ns_m: float, dt_s: float) -> float:
-        """``2 (b_h + b) / T``: the device-side stability bound of the sampled coupling, N/m."""
-        return 2.0 * (hand_damping_Ns_m + self.damping_Ns_m) / dt_s
+    @staticmethod
+    def stability_bound_N_m(hand_damping_Ns_m: float, dt_s: float) -> float:
+        """``2 b_h / T``: the largest passive coupling stiffness on a hand of damping ``b_h``, N/m."""
+        return 2.0 * hand_damping_Ns_m / dt_s
 
 
 class VirtualCoupling:

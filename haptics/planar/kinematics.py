@@ -29,7 +29,9 @@ determinant (damped least squares with the variable damping ``lambda^2 = eps^2 -
 
 continuous at ``eps``, falling to zero at the singular pose, never larger than ``1/eps``: the
 torque keeps the direction of ``J^T F`` and is at most ``sqrt(2) l1 |F| / eps`` (``|b_i| <= l1``,
-the adjugate's rows are unit vectors), whatever the pose.
+the adjugate's rows are unit vectors), whatever the pose. With the defaults the elbows are at
+most ``d + 2 l1 = 0.178 m < 2 l2`` apart, so the elbows-out branch never reaches the forward
+singularity; wider motor spacings do.
 
 Defaults: the Haply 2DIY desktop pantograph as its open-source hAPI describes it (class
 ``Pantograph``: ``l = 0.07`` m, ``L = 0.09`` m, ``d = 0.038`` m for the generation-3 board, whose
