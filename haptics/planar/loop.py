@@ -35,7 +35,7 @@ from __future__ import annotations
 import gc
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,9 +50,6 @@ from haptics.passivity import PassivityController, PassivityParams
 from haptics.planar.device import PlanarDevice
 from haptics.planar.kinematics import FiveBar
 from haptics.safety import Fault, SafetySupervisor
-
-if TYPE_CHECKING:
-    from haptics.planar.recording import PlanarRecorder
 
 __all__ = ["COLUMNS", "PlanarLoop", "PlanarResult", "Renderer"]
 
@@ -105,7 +102,6 @@ class PlanarResult:
     timing: dict[str, Any]
     saturated_ticks: int
     substeps: int
-    recording_error: str = ""
 
     def summary(self) -> dict[str, Any]:
         """The run summarised: the rotary loop's keys, reported at the joints (N m, rad), so
@@ -168,8 +164,6 @@ class PlanarResult:
                                                              (c["y_m"] - c["true_y_m"]) ** 2)))) if self.ticks else 0.0,
             },
         }
-        if self.recording_error:
-            out["recording_error"] = self.recording_error
         return out
 
 
@@ -187,12 +181,12 @@ class PlanarLoop:
         safety settings: :class:`haptics.loop.LoopParams`.
     name:
         The scene's name, for the result.
-    recorder:
-        Optional recorder.
+    substeps:
+        The renderer's world steps per tick, for the result.
     """
 
     def __init__(self, device: PlanarDevice, renderer: Renderer, params: LoopParams | None = None, *,
-                 name: str = "planar", substeps: int = 1, recorder: PlanarRecorder | None = None) -> None:
+                 name: str = "planar", substeps: int = 1) -> None:
         if device.n_joints != 2:
             raise ConfigError("joints", device.n_joints, "a two-motor planar device")
         self.device = device
@@ -220,8 +214,6 @@ class PlanarLoop:
                        for _ in range(2)]
         self.contacts = ContactTracker(self.dt_s)
         self.contacts_task = ContactTracker(self.dt_s)
-        self.recorder = recorder
-        self.recording_error = ""
         self._stop = [False]
 
     def request_stop(self) -> None:
@@ -235,7 +227,6 @@ class PlanarLoop:
         n = round(duration_s / self.dt_s)
         if n < 1:
             raise ConfigError("duration", duration_s, f"at least one tick ({self.dt_s} s)")
-        self.recording_error = ""
         device, renderer, contacts, contacts_task = self.device, self.renderer, self.contacts, self.contacts_task
         dp = device.params
         device.reset()
@@ -256,10 +247,6 @@ class PlanarLoop:
         object_cols = [[0.0] * n for _ in range(2 * len(objects))]
         faults: list[tuple[int, Fault]] = []
         pacer = Pacer(round(self.dt_s * 1e9), n, realtime=self.params.realtime)
-        recorder = self.recorder
-        if recorder is not None:
-            recorder.start({**cols, "counts0": counts_cols[0], "counts1": counts_cols[1], "fault": fault_col},
-                           speeds, object_cols, contacts, faults)
         stop = self._stop
         stop[0] = False
         ticks = 0
@@ -421,11 +408,6 @@ class PlanarLoop:
                 contacts_task.update(k, stretch, math.sqrt(fx * fx + fy * fy), step, pc_active)
                 tau0_prev, tau1_prev = tau0, tau1
                 ticks = k + 1
-                if recorder is not None and not self.recording_error:
-                    try:
-                        recorder.tick(k)
-                    except Exception as error:  # a full disk must not stop the device: note it, go on
-                        self.recording_error = f"{type(error).__name__}: {error}"
                 overran = pacer.end(k, started)
         finally:
             device.stop()
@@ -434,11 +416,6 @@ class PlanarLoop:
                 gc.enable()
             contacts.finish(ticks)
             contacts_task.finish(ticks)
-            if recorder is not None and not self.recording_error:
-                try:
-                    recorder.finish(ticks)
-                except Exception as error:
-                    self.recording_error = f"{type(error).__name__}: {error}"
         return PlanarResult(
             scene=self.name, params=self.params, ticks=ticks, dt_s=self.dt_s,
             columns={name: np.array(cols[name][:ticks]) for name in names},
@@ -449,4 +426,4 @@ class PlanarLoop:
             objects=np.array([c[:ticks] for c in object_cols]).T.reshape(ticks, 2 * len(objects)),
             faults=faults, contacts=contacts, contacts_task=contacts_task, timing=timing_summary(pacer, ticks),
             saturated_ticks=self.safety[0].saturated_ticks + self.safety[1].saturated_ticks,
-            substeps=self.substeps, recording_error=self.recording_error)
+            substeps=self.substeps)

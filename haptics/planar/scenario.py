@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.loop import LoopParams
 from haptics.planar.coupling import CouplingParams, VirtualCoupling
@@ -66,23 +67,17 @@ class PlanarScenario:
         seed:
             Seed of the sensors' noise.
         recording:
-            Record the run to this file, with ``properties`` beside the scene, the seed and the
-            loop's settings.
+            Refused (``ConfigError``): the 2-D recording is not built yet.
+        properties:
+            Unused until then.
         """
         params = params or LoopParams()
         planar = dataclasses.replace(self.planar, motors=config or self.device)
         device = PlanarDevice(planar, rng=np.random.default_rng(seed), intent=self.intent)
         coupling = VirtualCoupling(self.build(), self.coupling, planar.motors.simulation.tick_s)
-        recorder = None
         if recording is not None:
-            from haptics.planar.recording import PlanarRecorder
-
-            run = {"scene": self.name, "seed": seed, **params.describe(), "substeps": self.coupling.substeps,
-                   "coupling_stiffness_N_m": self.coupling.stiffness_N_m,
-                   "coupling_damping_Ns_m": self.coupling.damping_Ns_m, **(properties or {})}
-            recorder = PlanarRecorder(recording, planar, run, coupling.world)
-        return PlanarLoop(device, coupling, params, name=self.name, substeps=self.coupling.substeps,
-                          recorder=recorder)
+            raise ConfigError("record", str(recording.path), "a rotary scene: planar runs do not record yet")
+        return PlanarLoop(device, coupling, params, name=self.name, substeps=self.coupling.substeps)
 
 
 def planar_scenario(name: str) -> PlanarScenario:
