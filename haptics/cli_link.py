@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 from pathlib import Path
@@ -24,24 +25,35 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     em.add_argument("--watchdog-ms", type=int, default=50,
                     help="motors off after this long without a kicking command (default: %(default)s)")
     em.add_argument("--link", type=Path, metavar="PATH",
-                    help="keep a symbolic link here to the current pseudo-terminal (reconnects survive --inject unplug)")
+                    help="keep a symbolic link here to the current pseudo-terminal (a host reconnects to it)")
     em.add_argument("--inject", default="", metavar="KIND@TICK[:S],...",
-                    help="link faults on board ticks: corrupt, drop, stall:S, unplug:S (e.g. drop@800,unplug@1500:0.2)")
+                    help="link faults on board ticks: corrupt, drop, stall:S, unplug:S (e.g. drop@800,unplug@900:0.2)")
+    em.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                    help="run at real-time priority N (SCHED_FIFO, 1 to 99; needs the privilege), as a board's "
+                         "timer interrupt would; 0: normal scheduling (default)")
     em.set_defaults(handler=_emulate)
 
 
 def _emulate(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from estimation.errors import ConfigError
     from haptics.config import load_config
     from haptics.emulator import BoardEmulator, BoardParams, parse_injections
     from haptics.scenarios import scenario
 
+    if not 0 <= args.rt_priority <= 99:
+        raise ConfigError("rt_priority", args.rt_priority, "an integer from 0 to 99")
     sc = scenario(args.scene)
     config = sc.device if args.config is None else load_config(args.config, base=sc.device)
     params = BoardParams(axes=args.axes, watchdog_s=args.watchdog_ms / 1e3, link_path=args.link,
                          injections=parse_injections(args.inject))
     board = BoardEmulator(config, rng=np.random.default_rng(args.seed), intent=sc.intent, params=params)
+    if args.rt_priority:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.rt_priority))
+        except PermissionError:
+            print("haptics: warning: no privilege for real-time priority: normal scheduling", file=sys.stderr)
     stopped: list[int] = []
 
     def stop(signum: int, _frame: object) -> None:

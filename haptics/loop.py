@@ -293,7 +293,6 @@ class HapticLoop:
         link = self.link
         if link is not None:
             link.start(n)
-        device.reset()
         scene.reset()
         pc.reset()
         safety.reset()
@@ -347,6 +346,8 @@ class HapticLoop:
         gc.freeze()  # what exists now is never scanned again: later collections stay short
         gc.disable()
         try:
+            # last before the first tick: a board starts streaming at its restart
+            device.reset()
             pacer.start()
             for k in range(n):
                 if stop[0]:

@@ -19,7 +19,7 @@ newest), the board reports its watchdog tripped or the command refused, or the p
 (``disconnected``: a read or write error, a pulled cable). The tick's sample is then the last one,
 unchanged, which the loop's safety refuses as a stale sample: zero torque, the estimators reset,
 and torque back after its hold time. The frame after a gap becomes the reference for the next
-one; the first frame after a handshake is taken as it is. A lost port is reopened every
+one; the first frame after a restart is taken as it is. A lost port is reopened every
 ``reconnect_interval_s`` and handshaken again, without a restart, so the loop goes on where the
 port comes back (a pseudo-terminal's stable link path, a USB device's name). While the link is
 down, ticks are held to the nominal period on the host clock.
@@ -148,6 +148,7 @@ class SerialDevice:
         self._sent_ns = [0] * _SENT_RING
         self._sent_seq = [-1] * _SENT_RING
         self._last_ack = -1
+        self._ack_known = False
         self._seq = -1
         self._t_us = self._raw_t = 0
         self._fresh_clock = True
@@ -226,9 +227,10 @@ class SerialDevice:
 
     def _connected_to(self, restart: bool) -> None:
         self._connected = True
-        self._seq = -1  # the first frame is taken as it is
+        self._ack_known = False  # the first frame's acknowledgement may be of a command sent before
         if restart:
             self._restart_pending = False
+            self._seq = -1  # the first frame is taken as it is
             self._fresh_clock = True  # the board's clock and counts restart: take them as they are
 
     def _take_info(self, until_ns: int) -> p.BoardInfo | None:
@@ -322,7 +324,6 @@ class SerialDevice:
         zero; an emulator restarts its plant too). If the board does not answer, the run starts
         with the link down and the restart happens at the reconnection. Never raises."""
         self._restart_pending = True
-        self._last_ack = -1
         self._last_read_ns = time.perf_counter_ns()
         for s in self.samples:
             s.t_s, s.counts, s.current_A, s.voltage_V, s.status, s.edge_t_s = 0.0, 0, 0.0, 0.0, 0, -math.inf
@@ -379,7 +380,10 @@ class SerialDevice:
         t_raw, ack, flags = p.STATUS_HEAD.unpack_from(frame.payload)
         link.frames += 1
         latency = math.nan
-        if ack != self._last_ack:
+        if not self._ack_known:
+            self._ack_known = True
+            self._last_ack = ack
+        elif ack != self._last_ack:
             self._last_ack = ack
             slot = ack % _SENT_RING
             if self._sent_seq[slot] == ack:

@@ -1,0 +1,67 @@
+"""``haptics emulate`` as a child process, for tests, benchmarks and scripts.
+
+``with EmulatorProcess("wall", link_path=path) as board: ...`` starts the emulator, waits for the
+port name it prints, and on exit stops it (SIGINT) and keeps its counters in ``board.counters``.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from estimation.errors import HapticsError
+
+__all__ = ["EmulatorProcess"]
+
+
+class EmulatorProcess:
+    """A board emulator in its own process (see the module docstring).
+
+    Parameters
+    ----------
+    scene:
+        The scenario whose device and hand the board runs.
+    link_path:
+        The stable path to the port (needed to reconnect after an injected unplug).
+    inject:
+        ``--inject`` text (``KIND@TICK[:S],...``).
+    extra:
+        Further ``haptics emulate`` arguments.
+    """
+
+    def __init__(self, scene: str = "wall", *, link_path: Path | None = None, inject: str = "",
+                 extra: tuple[str, ...] = ()) -> None:
+        self.args = [sys.executable, "-m", "haptics", "emulate", scene, *extra]
+        if link_path is not None:
+            self.args += ["--link", str(link_path)]
+        if inject:
+            self.args += ["--inject", inject]
+        self.port = ""
+        self.counters: dict[str, Any] = {}
+
+    def __enter__(self) -> EmulatorProcess:
+        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = self.proc.stdout.readline()
+        if not line.startswith("port: "):
+            error = self.proc.communicate(timeout=10)[1].strip().splitlines()
+            raise HapticsError(f"the emulator did not start: {error[-1] if error else line!r}")
+        self.port = line.split(": ", 1)[1].strip()
+        return self
+
+    def stop(self) -> dict[str, Any]:
+        """SIGINT, wait, and the emulator's counters."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+        out, _ = self.proc.communicate(timeout=10)
+        lines = out.strip().splitlines()
+        self.counters = json.loads(lines[-1]) if lines else {}
+        return self.counters
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.stop()

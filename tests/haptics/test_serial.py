@@ -1,0 +1,149 @@
+"""The loop over a device link: a board emulator in its own process on a pseudo-terminal, a
+:class:`SerialDevice` talking to it through pyserial; clean runs, injected faults, the command line."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from estimation import ConfigError
+from haptics.emulator_process import EmulatorProcess
+from haptics.link_run import link_loop
+from haptics.link_stats import LinkEvent
+from haptics.loop import HapticLoop, LoopParams
+from haptics.safety import Fault
+from haptics.scenarios import scenario
+from haptics.sensors import EncoderParams
+from haptics.serial_device import SerialDevice
+from scenes import Wall
+
+WALL = scenario("wall")
+#: The board keeps its clock on a loaded machine as its timer interrupt would (if permitted).
+PRIORITY = ("--rt-priority", "10")
+
+
+@pytest.fixture(scope="module")
+def board(tmp_path_factory):
+    """One clean emulated wall board for the module (each run restarts it at its handshake)."""
+    with EmulatorProcess("wall", link_path=tmp_path_factory.mktemp("link") / "board", extra=PRIORITY) as emulator:
+        yield emulator
+
+
+def test_handshake_then_two_seconds_at_1kHz_with_under_half_a_percent_lost(board):
+    loop = link_loop(WALL, board.port, LoopParams(shadows=()), config=WALL.device)
+    try:
+        info = loop.device.info
+        assert (info.version, info.axes, info.period_us, info.counts_per_rev) == (1, 1, 1000, (4096,))
+        r = loop.run(2.0)
+    finally:
+        loop.device.close()
+    link = r.summary()["link"]
+    assert r.ticks == 2000 and r.timing["mode"] == "board"
+    # each tick took a frame or waited out the timeout (3 ms: the board fell behind its clock)
+    assert link["frames"] + link["timeouts"] == 2000
+    assert link["lost_pct"] < 0.5
+    assert link["crc_errors"] == 0 and link["disconnects"] == 0
+    # the board's clock is its tick: fresh samples are 1 ms apart, or a whole number of ms after a fault
+    fresh = r.columns["link_event"] == LinkEvent.NONE
+    steps = np.diff(r.columns["t_s"][fresh])
+    assert np.allclose(steps, np.round(steps / 1e-3) * 1e-3, atol=1e-9) and steps.min() > 0.5e-3
+    # the scripted hand presses into the wall once in 2 s (onset at tick 611 on the simulated
+    # device): the wall pushes back with the simulated device's tens of mN m
+    assert r.contacts.events and 0.03 < r.summary()["contacts"]["peak_torque_Nm"] <= 0.0702
+    # every command carried the loop's torque: a tick's command is its torque through N K
+    cmd = r.columns["command"]
+    assert np.allclose(cmd, r.columns["tau_Nm"] / (WALL.device.motor.torque_constant_NmA), rtol=1e-12)
+    # every command was acknowledged: at least one latency per tick that wrote one
+    assert link["latency_us"]["median"] > 0
+
+
+def test_injected_corruption_drop_stall_and_unplug_are_each_detected_with_zero_torque(tmp_path):
+    """The board corrupts its frame of tick 100, drops 200's, stalls 20 ms at 300 and is unplugged
+    for 0.2 s at 400; the contact comes at about tick 611 and lasts 0.77 s."""
+    inject = "corrupt@100,drop@200,stall@300:0.02,unplug@400:0.2"
+    with EmulatorProcess("wall", link_path=tmp_path / "board", inject=inject, extra=PRIORITY) as faulty:
+        loop = link_loop(WALL, faulty.port, LoopParams(shadows=()), config=WALL.device)
+        try:
+            r = loop.run(1.6)
+        finally:
+            loop.device.close()
+    link = r.summary()["link"]
+    kinds = [e["kind"] for e in link["events"]]
+    assert r.ticks == 1600  # the loop went on through all of it
+    assert link["crc_errors"] == 1 and kinds[0] == "crc error"
+    assert {"gap", "timeout", "disconnected"} <= set(kinds)
+    assert link["disconnects"] == 1 and link["reconnects"] == 1
+    # lost: the corrupted frame, the dropped one, 20 of the stall, and those of the unplugged 0.2 s
+    assert link["frames_lost"] >= 22 + 150
+    # every tick without a fresh frame wrote zero torque and is a stale-sample fault of the loop
+    event = r.columns["link_event"]
+    assert np.all(r.columns["tau_Nm"][event != LinkEvent.NONE] == 0.0)
+    assert np.all(r.fault_code[event != LinkEvent.NONE] == Fault.STALE_SAMPLE)
+    assert {k for k, f in r.faults} <= set(np.flatnonzero(event != LinkEvent.NONE))
+    # after the reconnection the frames are fresh again and the wall renders the contact
+    last = max(e["tick"] for e in link["events"])
+    assert np.all(event[-200:] == LinkEvent.NONE)
+    assert np.abs(r.columns["tau_Nm"][last:]).max() > 0.03
+
+
+def test_a_board_that_is_not_the_configured_device_is_refused(board):
+    other = dataclasses.replace(WALL.device, encoder=EncoderParams(counts_per_rev=2048))
+    with pytest.raises(ConfigError, match=r"encoder\.counts_per_rev = 2048: expected the board's 4096"):
+        SerialDevice(board.port, other)
+
+
+def test_no_board_on_the_port_is_a_config_error(tmp_path):
+    with pytest.raises(ConfigError, match=r"device = 'serial:.*nothing': expected a serial port that opens"):
+        SerialDevice(str(tmp_path / "nothing"), WALL.device)
+
+
+def test_a_two_axis_board(tmp_path):
+    with EmulatorProcess("wall", extra=("--axes", "2", *PRIORITY)) as two:
+        dev = SerialDevice(two.port, WALL.device)
+        try:
+            assert dev.n_joints == 2 and dev.info.axes == 2
+            dev.link.start(300)
+            dev.reset()
+            for _ in range(300):
+                samples = dev.read()
+                dev.write([1.0, -1.0])
+            with pytest.raises(ConfigError, match="joints = 2"):
+                HapticLoop(dev, WALL.device, Wall(WALL.device.simulation.tick_s))
+        finally:
+            dev.close()
+    # each current sensor reads its own axis's 1 A (to its noise, 19 mA rms, and the ADC's 6.6 mA)
+    assert samples[0].current_A == pytest.approx(1.0, abs=0.1) and samples[1].current_A == pytest.approx(-1.0, abs=0.1)
+    # the hand holds both handles with the same spring while the motors push them apart: each
+    # deflects K i / k (settled: the hand's b / k is 4 ms); Coulomb friction and a count of
+    # quantisation are within the 25 %
+    m, hand = WALL.device.motor, WALL.device.hand
+    apart = 2 * m.torque_constant_NmA * 1.0 / hand.stiffness_Nm_rad * 4096 / (2 * np.pi)
+    assert samples[0].counts - samples[1].counts == pytest.approx(apart, rel=0.25)
+    assert dev.link.frames >= 290
+
+
+def test_command_line_run_over_the_link(board):
+    out = subprocess.run([sys.executable, "-m", "haptics", "run", "wall", "--device", f"serial:{board.port}",
+                          "--duration", "1", "--shadow", "none", "--json"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    assert summary["ticks"] == 1000 and summary["timing"]["mode"] == "board"
+    assert summary["link"]["frames"] >= 990 and "velocity_error_rad_s" not in summary
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--device", "usb"], "device = 'usb': expected sim or serial:PORT"),
+    (["--device", "serial:/nonexistent/port"], "device = 'serial:/nonexistent/port': expected a serial port"),
+    (["--clock", "board"], "clock = 'board': expected a device with its own clock"),
+])
+def test_command_line_bad_device_arguments(args, message):
+    out = subprocess.run([sys.executable, "-m", "haptics", "run", "wall", "--duration", "0.01", *args],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert out.stderr.startswith("haptics: error: ") and message in out.stderr and out.stderr.count("\n") == 1
