@@ -1,39 +1,69 @@
-"""Fused estimator: the encoder and the motor's electrical equation in one Kalman filter, with
-the motor torque ``K i`` as its input and online adaptation of the resistance.
+"""Fused estimator: the encoder and the motor's electrical equation in one Kalman filter, the
+measured terminal voltage as its input, with online adaptation of the resistance.
 
-State, at the motor shaft: ``x = (theta, w, tau_L, beta)``; the load torque tau_L (friction,
-the hand, the rendered environment: everything but the motor) and beta, the bias of the
-back-EMF speed, are random walks.
+State, at the motor shaft: ``x = (theta, w, i, tau_L, v_d)``. The motor torque ``K i`` drives the
+rotor, the voltage drives the current through the electrical equation, and two random walks take
+what the model does not know: the load torque tau_L (friction, the hand, the rendered environment:
+everything but the motor) and v_d, a voltage disturbance of the electrical equation (a wrong R, a
+current-sensor offset, a voltage offset):
 
     theta' = w
-    J w'   = K i - tau_L                      (input u = K i, the measured current)
-    tau_L' = n_L,     beta' = n_beta          (white, densities S_L and S_beta)
+    J w'   = K i - tau_L
+    L i'   = V - R i - K w + v_d              (input V, the measured terminal voltage)
+    tau_L' = n_L,     v_d' = n_v              (white, densities S_L and S_v)
 
-Discretised with the current held over the tick at the mean of its two ends (zero-order hold of
-``K (i[k-1] + i[k]) / 2``, exact for the linear model; :func:`estimation.linalg.zoh_discretise`).
-Two measurements per tick:
+Discretised exactly (:func:`estimation.linalg.zoh_discretise`) with V held over the tick that
+ends at the sample (a voltage drive holds it so; a current drive's voltage changes only by
+``K dw`` within the tick), so the electrical time constant L/R (0.1 ms), far shorter than the
+tick, costs nothing in accuracy (an L below ``R T / 20``, or none, is modelled as ``R T / 20``: the
+current still settles within the tick, to e^-20, and the discretisation stays finite). Measurements at each tick:
 
-    z1 = counts delta                         = theta + quantisation   (variance delta^2 / 12)
-    z2 = (V - R_hat i - L di/dt) / K          = w + beta + noise       (method 1, unfiltered)
+    z1 = counts delta = theta + quantisation            (variance delta^2 / 12)
+    z2 = i_measured   = i + current-sensor noise          (variance s_i^2)
 
-with the noise variance of z2 from the current and voltage sensors' noise as method 1 has it,
-``((R + L/T)^2 + (L/T)^2) s_i^2 / K^2 + s_V^2 / K^2``. The filter runs at its steady-state gain
-(the model is linear and time invariant; the gain is solved at construction from the discrete
-Riccati equation), so a tick is a fixed number of multiply-adds.
+The voltage reading's noise (s_V) enters through the input, so it is process noise,
+``Gamma Gamma^T s_V^2``, independent of both measurements (another sensor). The filter runs at
+its steady-state gain (the model is linear and time invariant; the gain is solved at construction
+from the discrete Riccati equation), in predict-correct form:
 
-Why it works: at low frequency the encoder pins the angle, so the speed has no bias whatever
-the electrical model's error (beta takes it up); at high frequency the model - the measured
-torque through the inertia, and the back-EMF - carries the speed without the encoder's
-quantisation and without a differentiator's delay.
+    p = Phi x + Gamma u,      x = p + G (z - H p)
 
-Adaptation of R (copper warms about 0.39 % per kelvin): a wrong R_hat biases z2 by
-``(R - R_hat) i / K``, and a current-sensor offset i_0 by ``-R i_0 / K``, so beta is, to within the
-filter's tracking, ``(R - R_0) i / K + c`` once ``(R_hat - R_0) i / K`` is added back. A
-recursive least-squares fit of that line in the low-passed current (regressor ``(i/K, 1)``,
-forgetting time ``adapt_time_s``) gives ``R - R_0`` and ``c``; ``R_hat = R_0 + (R - R_0)_hat``,
-clipped to [0.5, 2] R_0. Telling R from the offset needs the current to vary (excitation); a
-constant current leaves the split to the prior. The speed is unbiased either way; the
-adaptation makes the high-frequency part right as well.
+Why the voltage and not the measured current drives it: the torque ``K i`` the current carries is
+known far better from the voltage than from the Hall sensor, ``s_V / R`` = 2.6 mA against
+s_i = 19 mA rms, and a current taken as input would put the sensor's 19 mA through the bare
+rotor's 1.2e-6 kg m^2 (0.36 rad/s per tick of spurious speed) into the process noise. The current
+reading is still what ties the electrical model to the truth: it is what v_d is estimated from.
+
+What it cannot do: for motion the model does not predict (a load torque: the hand, a
+dynamometer) the filter is a constant-acceleration Kalman filter on the encoder (tau_L / J is a
+random-walk acceleration of density ``S_L / J^2``), plus the back-EMF in the current reading, which
+at 19 mA (1.9 rad/s per sample) is less informative than the encoder below Nyquist. ``S_L`` trades
+noise at a held speed for delay on load-driven motion, as the Kalman filters' ``q`` do.
+
+Adaptation of R (copper warms about 0.39 % per kelvin). At each sample the current has settled
+on the voltage held over the tick that ends there (L/R is a tenth of the tick), so the electrical
+equation at sample k reads
+
+    i_measured[k] = (V[k] - K w[k]) / R + i_0 + n_i
+
+a line in ``b = V - K w`` of slope 1/R and intercept i_0, the current-sensor offset. The speed at
+the sample instant is taken from the encoder alone, by the central difference
+``(theta[k+1] - theta[k-1]) / 2T`` (so each point joins the fit a tick late): no model enters, and
+so no belief about R. The noise is in the dependent variable (the current, independent of the
+encoder and the voltage reading), and the regressor's (6 mV of voltage, K times the central
+difference's 0.5 rad/s) is small against the voltage's excursions, so the fit is not biased by
+the current sensor's noise as a fit of V on i would be; what is left of that bias, the
+regressor's own noise variance ``s_b^2 = s_V^2 + K^2 delta^2 / (24 T^2)`` (the voltage reading
+and the central difference of two independent quantisations), is taken out of the sum of its
+squares (never below zero), the classical errors-in-variables correction. An exponentially weighted least-squares fit
+(forgetting time ``adapt_time_s``; the sums are accumulated every tick and solved every
+:data:`ADAPT_TICKS` ticks, with a ridge of :data:`RIDGE_V2_S` V^2 s pulling the slope to 1/R_0,
+so that a constant current, a line through one point, leaves R at R_0) gives
+``R_hat = 1 / slope``, clipped to [0.5, 2] R_0. The model takes it as a known input, ``u = V + (R_0 - R_hat) i_hat`` (i_hat the
+previous tick's current estimate), so that ``v_d`` only carries the rest (the offset). Telling R
+from the offset needs the voltage across R to vary (excitation); the speed is unbiased either
+way (the encoder pins it), and the adaptation makes the model right during current changes,
+where v_d alone would lag.
 """
 
 from __future__ import annotations
@@ -45,10 +75,15 @@ import numpy as np
 
 from estimation import checks
 from estimation.base import Estimator, EstimatorSetup
-from estimation.linalg import zoh_discretise
+from estimation.linalg import steady_gain, zoh_discretise
 from estimation.sample import Sample
 
-__all__ = ["Fused", "FusedParams"]
+__all__ = ["ADAPT_TICKS", "RIDGE_V2_S", "Fused", "FusedParams"]
+
+#: The resistance's least squares is solved once every this many ticks.
+ADAPT_TICKS = 10
+#: Ridge on the fitted slope, V^2 s: as much weight as 1 s of a voltage across R varying by 0.1 V rms.
+RIDGE_V2_S = 1e-2
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -58,47 +93,54 @@ class FusedParams:
     Attributes
     ----------
     load_noise_Nm2_s:
-        S_L, spectral density of the load torque's random walk, N^2 m^2 / s.
-    bias_noise_rad2_s3:
-        S_beta, spectral density of the back-EMF bias's random walk, (rad/s)^2 / s.
+        S_L, spectral density of the load torque's random walk, N^2 m^2 / s: larger follows a
+        load-driven speed change faster and lets more encoder quantisation through.
+    offset_noise_V2_s:
+        S_v, spectral density of the voltage disturbance's random walk, V^2 / s.
     current_noise_A, voltage_noise_V:
-        Believed rms noise of the current and voltage readings (the ACS712 and divider defaults).
+        Believed rms noise of the current and voltage readings: the ACS712's 19 mA, and the
+        divider's 5 mV with its 12.2 mV ADC step (``sqrt(5^2 + 12.2^2 / 12)`` = 6.1 mV).
     adapt_resistance:
         Adapt R online.
     adapt_time_s:
         Forgetting time of the adaptation's least squares (> 0).
     """
 
-    load_noise_Nm2_s: float = 1e-4
-    bias_noise_rad2_s3: float = 1.0
+    load_noise_Nm2_s: float = 1e-6
+    offset_noise_V2_s: float = 1e-4
     current_noise_A: float = 0.019
-    voltage_noise_V: float = 0.005
+    voltage_noise_V: float = 0.0061
     adapt_resistance: bool = True
     adapt_time_s: float = 10.0
 
     def __post_init__(self) -> None:
         checks.positive("load_noise_Nm2_s", self.load_noise_Nm2_s)
-        checks.positive("bias_noise_rad2_s3", self.bias_noise_rad2_s3)
+        checks.positive("offset_noise_V2_s", self.offset_noise_V2_s)
         checks.positive("current_noise_A", self.current_noise_A)
         checks.non_negative("voltage_noise_V", self.voltage_noise_V)
         checks.positive("adapt_time_s", self.adapt_time_s)
 
 
-def steady_gain(phi: np.ndarray, h: np.ndarray, q: np.ndarray, r: np.ndarray, iterations: int = 20000) -> np.ndarray:
-    """Steady-state Kalman gain of ``x[k+1] = Phi x[k] + w, z = H x + v`` by iterating the Riccati
-    equation from ``P = Q`` until it settles."""
-    p = q.copy()
-    for _ in range(iterations):
-        s = h @ p @ h.T + r
-        k = p @ h.T @ np.linalg.inv(s)
-        p_post = (np.eye(p.shape[0]) - k @ h) @ p
-        p_next = phi @ p_post @ phi.T + q
-        if np.allclose(p_next, p, rtol=1e-12, atol=1e-30):
-            p = p_next
-            break
-        p = p_next
-    s = h @ p @ h.T + r
-    return p @ h.T @ np.linalg.inv(s)
+def model(setup: EstimatorSetup, params: FusedParams) -> tuple[np.ndarray, ...]:
+    """The discrete model of the module docstring: ``Phi``, ``Gamma`` (voltage input), ``Q``, ``H``
+    and the measurement covariance ``R``."""
+    T, J, K = setup.dt_s, setup.inertia_kgm2, setup.torque_constant_NmA
+    R, L = setup.resistance_ohm, max(setup.inductance_H, 0.05 * setup.resistance_ohm * setup.dt_s)
+    a = np.zeros((5, 5))
+    # theta' = w;  J w' = K i - tau_L;  L i' = V - R i - K w + v_d
+    a[0, 1] = 1.0
+    a[1, 2], a[1, 3] = K / J, -1.0 / J
+    a[2, 1], a[2, 2], a[2, 4] = -K / L, -R / L, 1.0 / L
+    b = np.array([0.0, 0.0, 1.0 / L, 0.0, 0.0])
+    noise = np.diag([0.0, 0.0, 0.0, params.load_noise_Nm2_s, params.offset_noise_V2_s])
+    phi, gamma, q = zoh_discretise(a, b, T, noise)
+    g = gamma[:, 0]
+    # the voltage reading's noise, held over the tick, drives the state through Gamma
+    q = q + np.outer(g, g) * params.voltage_noise_V ** 2
+    h = np.zeros((2, 5))
+    h[0, 0] = h[1, 2] = 1.0
+    r = np.diag([setup.rad_per_count ** 2 / 12.0, params.current_noise_A ** 2])
+    return phi, g, q, h, r
 
 
 class Fused(Estimator):
@@ -110,87 +152,92 @@ class Fused(Estimator):
     def __init__(self, setup: EstimatorSetup, params: FusedParams | None = None) -> None:
         super().__init__(setup)
         self.params = p = params or FusedParams()
-        T, J, K = setup.dt_s, setup.inertia_kgm2, setup.torque_constant_NmA
-        R, L = setup.resistance_ohm, setup.inductance_H
-        a = np.zeros((4, 4))
-        a[0, 1] = 1.0
-        a[1, 2] = -1.0 / J
-        b = np.array([0.0, 1.0 / J, 0.0, 0.0])
-        noise = np.diag([0.0, 0.0, p.load_noise_Nm2_s, p.bias_noise_rad2_s3])
-        phi, gamma, q = zoh_discretise(a, b, T, noise)
-        # the input is the measured current: its noise (the mean of two readings, s_i / sqrt 2)
-        # drives the state through Gamma
-        q = q + np.outer(gamma[:, 0], gamma[:, 0]) * (K * p.current_noise_A) ** 2 / 2.0
-        h = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 1.0]])
-        var_emf = (((R + L / T) ** 2 + (L / T) ** 2) * p.current_noise_A ** 2 + p.voltage_noise_V ** 2) / K**2
-        r = np.diag([setup.rad_per_count ** 2 / 12.0, var_emf])
+        phi, g, q, h, r = model(setup, p)
         gain = steady_gain(phi, h, q, r)
-        # x[k] = A x[k-1] + B u + G z[k], the predict-correct of the steady filter in one step
-        correct = np.eye(4) - gain @ h
-        self._A = tuple(tuple(row) for row in (correct @ phi).tolist())
-        self._B = tuple((correct @ gamma[:, 0]).tolist())
-        self._G = tuple(tuple(row) for row in gain.tolist())
+        # rows 0-2 of Phi (columns 1-4: theta enters only itself) and of Gamma; rows 3-4 are the
+        # random walks, Phi's identity
+        self._phi = tuple(phi[:3, 1:].ravel().tolist()) + tuple(g[:3].tolist())
+        self._gain = tuple(gain.ravel().tolist())
         self._delta = setup.rad_per_count
-        self._K, self._inv_K, self._L_over_T, self._R0 = K, 1.0 / K, L / T, R
+        self._K, self._R0 = setup.torque_constant_NmA, setup.resistance_ohm
         self._adapt = p.adapt_resistance
-        self._lam = 1.0 - T / p.adapt_time_s
-        # the low-pass matching beta's tracking: the adaptation regresses beta on the current
-        # filtered alike (first order at the bandwidth sqrt(S_beta / var_emf), clipped to Nyquist)
-        fc = min(0.4 / T, math.sqrt(p.bias_noise_rad2_s3 / var_emf) / (2.0 * math.pi))
-        self._a_i = 1.0 - math.exp(-2.0 * math.pi * fc * T)
+        self._decay = math.exp(-ADAPT_TICKS * setup.dt_s / p.adapt_time_s)
+        self._ridge = RIDGE_V2_S / setup.dt_s
+        self._K_over_2T = 0.5 * setup.torque_constant_NmA / setup.dt_s
+        self._var_b = p.voltage_noise_V ** 2 + (setup.torque_constant_NmA * setup.rad_per_count / setup.dt_s) ** 2 / 24.0
         self.reset()
 
     def reset(self) -> None:
-        self._x0 = self._x1 = self._x2 = self._x3 = 0.0
+        self._x0 = self._x1 = self._x2 = self._x3 = self._x4 = 0.0
         self._started = False
-        self._i_prev = 0.0
-        self._i_f = 0.0
         self.resistance_ohm = self._R0
-        # RLS of (R - R0, c): estimate, covariance (symmetric, so three numbers)
-        self._th0 = self._th1 = 0.0
-        self._p00, self._p01, self._p11 = 1.0, 0.0, 1.0
+        self._dr = 0.0  # R_0 - R_hat
+        self._left = ADAPT_TICKS  # ticks until the next solve
+        # the previous tick's V, i and the angle before it; this block's sums of b, b^2, i, b i;
+        # the weighted totals of n, b, b^2, i, b i
+        self._v1 = self._i1 = self._theta2 = self._theta1 = 0.0
+        self._bb = self._bbb = self._bi = self._bbi = 0.0
+        self._n = self._sb = self._sbb = self._si = self._sbi = 0.0
 
     def update(self, sample: Sample) -> float:
-        i, theta_enc = sample.current_A, sample.counts * self._delta
+        i = sample.current_A
+        v = sample.voltage_V
+        theta = sample.counts * self._delta
         if not self._started:
+            # at rest and in balance: tau_L = K i, v_d = R_0 i - V
             self._started = True
-            self._i_prev = self._i_f = i
-            self._x0 = theta_enc
+            self._x0, self._x1, self._x2 = theta, 0.0, i
+            self._x3, self._x4 = self._K * i, self._R0 * i - v
+            self._v1, self._i1, self._theta1, self._theta2 = v, i, theta, theta
             return 0.0
-        # z2 = (V - R_hat i - L di/dt) / K
-        z2 = (sample.voltage_V - self.resistance_ohm * i - self._L_over_T * (i - self._i_prev)) * self._inv_K
-        # u = K (i[k-1] + i[k]) / 2
-        u = 0.5 * self._K * (i + self._i_prev)
-        self._i_prev = i
-        x0, x1, x2, x3 = self._x0, self._x1, self._x2, self._x3
-        (a00, a01, a02, a03), (a10, a11, a12, a13), (a20, a21, a22, a23), (a30, a31, a32, a33) = self._A
-        b0, b1, b2, b3 = self._B
-        (g00, g01), (g10, g11), (g20, g21), (g30, g31) = self._G
-        # x = A x + B u + G z  (the steady filter's predict and correct in one step)
-        self._x0 = a00 * x0 + a01 * x1 + a02 * x2 + a03 * x3 + b0 * u + g00 * theta_enc + g01 * z2
-        self._x1 = a10 * x0 + a11 * x1 + a12 * x2 + a13 * x3 + b1 * u + g10 * theta_enc + g11 * z2
-        self._x2 = a20 * x0 + a21 * x1 + a22 * x2 + a23 * x3 + b2 * u + g20 * theta_enc + g21 * z2
-        self._x3 = a30 * x0 + a31 * x1 + a32 * x2 + a33 * x3 + b3 * u + g30 * theta_enc + g31 * z2
+        (f01, f02, f03, f04, f11, f12, f13, f14, f21, f22, f23, f24, g0, g1, g2) = self._phi
+        (k00, k01, k10, k11, k20, k21, k30, k31, k40, k41) = self._gain
+        x1, x2, x3, x4 = self._x1, self._x2, self._x3, self._x4
+        # u = V + (R_0 - R_hat) i_hat
+        u = v + self._dr * x2
+        # p = Phi x + Gamma u
+        p0 = self._x0 + f01 * x1 + f02 * x2 + f03 * x3 + f04 * x4 + g0 * u
+        p1 = f11 * x1 + f12 * x2 + f13 * x3 + f14 * x4 + g1 * u
+        p2 = f21 * x1 + f22 * x2 + f23 * x3 + f24 * x4 + g2 * u
+        # x = p + G (z - H p)
+        e0 = theta - p0
+        e1 = i - p2
+        self._x0 = p0 + k00 * e0 + k01 * e1
+        self._x1 = w = p1 + k10 * e0 + k11 * e1
+        self._x2 = p2 + k20 * e0 + k21 * e1
+        self._x3 = x3 + k30 * e0 + k31 * e1
+        self._x4 = x4 + k40 * e0 + k41 * e1
         if self._adapt:
-            self._adapt_resistance(i)
-        return self._x1
+            # the previous sample's point: b = V - K (theta[k] - theta[k-2]) / 2T, x = i
+            b = self._v1 - self._K_over_2T * (theta - self._theta2)
+            x = self._i1
+            self._bb += b
+            self._bbb += b * b
+            self._bi += x
+            self._bbi += b * x
+            self._v1, self._i1, self._theta2, self._theta1 = v, i, self._theta1, theta
+            self._left -= 1
+            if not self._left:
+                self._adapt_resistance()
+        return w
 
-    def _adapt_resistance(self, i: float) -> None:
-        # y = beta + (R_hat - R0) i_f / K = (R - R0) i_f / K + c, regressor (i_f / K, 1)
-        self._i_f += self._a_i * (i - self._i_f)
-        f0 = self._i_f * self._inv_K
-        y = self._x3 + (self.resistance_ohm - self._R0) * f0
-        p00, p01, p11, lam = self._p00, self._p01, self._p11, self._lam
-        # recursive least squares with forgetting lambda
-        pf0, pf1 = p00 * f0 + p01, p01 * f0 + p11
-        denom = lam + f0 * pf0 + pf1
-        k0, k1 = pf0 / denom, pf1 / denom
-        e = y - (self._th0 * f0 + self._th1)
-        self._th0 += k0 * e
-        self._th1 += k1 * e
-        self._p00 = (p00 - k0 * pf0) / lam
-        self._p01 = (p01 - k0 * pf1) / lam
-        self._p11 = (p11 - k1 * pf1) / lam
-        r = self._R0 + self._th0
+    def _adapt_resistance(self) -> None:
+        self._left = ADAPT_TICKS
+        d = self._decay
+        # weighted sums: S = d S + this block's
+        self._n = n = d * self._n + ADAPT_TICKS
+        self._sb = sb = d * self._sb + self._bb
+        self._sbb = sbb = d * self._sbb + self._bbb
+        self._si = si = d * self._si + self._bi
+        self._sbi = sbi = d * self._sbi + self._bbi
+        self._bb = self._bbb = self._bi = self._bbi = 0.0
+        # slope of x = s b + i_0 with a ridge rho pulling it to 1/R_0, the regressor's noise n s_b^2
+        # taken out of its centred sum of squares (never below zero):
+        # s = (Sbi - Sb Si / n + rho / R_0) / (max(Sbb - Sb^2 / n - n s_b^2, 0) + rho)
+        spread = sbb - sb * sb / n - n * self._var_b
+        rho = self._ridge
+        slope = (sbi - sb * si / n + rho / self._R0) / ((spread if spread > 0.0 else 0.0) + rho)
         low, high = 0.5 * self._R0, 2.0 * self._R0
-        self.resistance_ohm = low if r < low else (high if r > high else r)
+        r = 1.0 / slope if slope > 0.0 else high
+        self.resistance_ohm = r = low if r < low else (high if r > high else r)
+        self._dr = self._R0 - r

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["expm", "zoh_discretise"]
+__all__ = ["expm", "steady_gain", "zoh_discretise"]
 
 
 def expm(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -47,3 +47,19 @@ def zoh_discretise(a: NDArray[np.float64], b: NDArray[np.float64], dt: float,
     f = expm(van_loan * dt)
     q = f[n:, n:].T @ f[:n, n:]
     return phi, gamma, 0.5 * (q + q.T)
+
+
+def steady_gain(phi: NDArray[np.float64], h: NDArray[np.float64], q: NDArray[np.float64],
+                r: NDArray[np.float64], iterations: int = 20000) -> NDArray[np.float64]:
+    """Steady-state Kalman gain of ``x[k+1] = Phi x[k] + w, z = H x + v`` (predict, then correct with
+    ``K = P H^T (H P H^T + R)^-1``), by iterating the Riccati equation from ``P = Q`` until it settles."""
+    p = q.copy()
+    eye = np.eye(p.shape[0])
+    for _ in range(iterations):
+        k = p @ h.T @ np.linalg.inv(h @ p @ h.T + r)
+        p_next = phi @ ((eye - k @ h) @ p) @ phi.T + q
+        settled = np.allclose(p_next, p, rtol=1e-12, atol=1e-30)
+        p = p_next
+        if settled:
+            break
+    return p @ h.T @ np.linalg.inv(h @ p @ h.T + r)

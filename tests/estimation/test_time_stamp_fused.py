@@ -78,36 +78,65 @@ def simulated_run(config, n: int, volts: np.ndarray, seed: int = 1, intent=None)
 
 
 @pytest.fixture(scope="module")
-def square_wave_run():
-    """The stated excitation: the bare motor driven by a voltage square wave, 1 V +- 0.8 V at 1 Hz, 40 s."""
-    from haptics import DeviceConfig, DriverParams
+def swing_run():
+    """The stated excitation: the dynamometer holds 1 rev/s while the bridge's voltage swings 1 V
+    about the holding voltage at 2 Hz, 10 s: the current swings +-0.43 A, smoothly (0.43 A x 2 pi 2 Hz
+    = 5 mA per tick at most, so the current sensor's 2 kHz lag, 80 us of it, costs 0.4 mA)."""
+    from haptics import DeviceConfig, DriverParams, SpeedHold
+    from haptics.velocity_experiment import DYNAMOMETER
 
-    cfg = DeviceConfig(driver=DriverParams(mode="voltage"))
-    n = 40_000
-    t = np.arange(n) * DT
-    block, truth = simulated_run(cfg, n, 1.0 + 0.8 * np.sign(np.sin(2 * np.pi * t)))
+    cfg = DeviceConfig(driver=DriverParams(mode="voltage"), hand=DYNAMOMETER)
+    n = 10_000
+    w = 2 * math.pi
+    volts = cfg.motor.steady_voltage(w) + cfg.driver.dead_time_error_V + np.sin(2 * np.pi * 2.0 * np.arange(n) * DT)
+    block, truth = simulated_run(cfg, n, volts, intent=SpeedHold(w))
     return cfg, block, truth
 
 
 @pytest.mark.parametrize("factor", [0.8, 1.2])
-def test_fused_adapts_a_resistance_set_20_percent_wrong(square_wave_run, factor):
-    """The current steps of the square wave separate R from an offset: after 40 s the filter's R is
-    the motor's within 2 %, and its speed has no bias (the encoder pins it) within 0.1 %."""
-    cfg, block, truth = square_wave_run
+def test_fused_adapts_a_resistance_set_20_percent_wrong(swing_run, factor):
+    """After the 10 s swing the filter's R is the motor's within 2 %, and its speed has no bias
+    (the encoder pins it) within 0.1 % of the speed."""
+    cfg, block, truth = swing_run
     setup = dataclasses.replace(cfg.estimator_setup(), resistance_ohm=factor * cfg.motor.resistance_ohm)
     est = make_estimator("fused", setup)
     w = est.estimate(block)
     assert est.resistance_ohm == pytest.approx(cfg.motor.resistance_ohm, rel=0.02)
-    err = w[5000:] - truth[5000:]
-    assert abs(err.mean()) < 1e-3 * np.abs(truth[5000:]).mean()
+    err = w[2000:] - truth[2000:]
+    assert abs(err.mean()) < 1e-3 * np.abs(truth[2000:]).mean()
 
 
-def test_fused_without_adaptation_keeps_its_resistance(square_wave_run):
-    cfg, block, _ = square_wave_run
+def test_fused_adaptation_needs_the_excitation():
+    """At a held speed and a constant voltage the current is constant: a line through one point.
+    The ridge keeps R where it was believed (within 1 %: the noise's chance covariance over 5 s
+    moves it by about 0.1 %), and the offset takes up the difference."""
+    from haptics import DeviceConfig, DriverParams, SpeedHold
+    from haptics.velocity_experiment import DYNAMOMETER
+
+    cfg = DeviceConfig(driver=DriverParams(mode="voltage"), hand=DYNAMOMETER)
+    n = 5000
+    w = 2 * math.pi
+    volts = np.full(n, cfg.motor.steady_voltage(w) + cfg.driver.dead_time_error_V)
+    block, _ = simulated_run(cfg, n, volts, intent=SpeedHold(w))
+    setup = dataclasses.replace(cfg.estimator_setup(), resistance_ohm=1.2 * cfg.motor.resistance_ohm)
+    est = make_estimator("fused", setup)
+    est.estimate(block)
+    assert est.resistance_ohm == pytest.approx(setup.resistance_ohm, rel=0.01)
+
+
+def test_fused_without_adaptation_keeps_its_resistance(swing_run):
+    cfg, block, _ = swing_run
     setup = dataclasses.replace(cfg.estimator_setup(), resistance_ohm=1.2 * cfg.motor.resistance_ohm)
     est = make_estimator("fused", setup, FusedParams(adapt_resistance=False))
     est.estimate(block)
     assert est.resistance_ohm == 1.2 * cfg.motor.resistance_ohm
+
+
+def test_fused_builds_without_inductance():
+    """L = 0 is allowed by the set-up: the current is then algebraic, modelled with an L/R of T / 20 (it settles within the tick all the same, to e^-20)."""
+    est = make_estimator("fused", EstimatorSetup(inductance_H=0.0))
+    w = est.estimate(edges_block(np.full(200, 3.0)))
+    assert np.all(np.isfinite(w))
 
 
 def test_fused_speed_is_unbiased_with_a_current_sensor_offset():
