@@ -69,7 +69,7 @@ class Progress:
 
 
 def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], *, workers: int | None = None, scheduler: str | None = None,
-              progress: Progress | None = None) -> list[R]:
+              progress: Progress | None = None, connect_timeout_s: float = CONNECT_TIMEOUT_S) -> list[R]:
     """``[fn(t) for t in tasks]``, computed serially, on a local pool or on a Dask cluster.
 
     Parameters
@@ -84,6 +84,8 @@ def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], *, workers: int | None =
         Address of a Dask scheduler, ``tcp://HOST:PORT``.
     progress:
         Stepped once per completed task.
+    connect_timeout_s:
+        How long to wait for the scheduler to answer.
 
     Raises
     ------
@@ -91,7 +93,7 @@ def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], *, workers: int | None =
         For a bad worker count, or a scheduler that is not an address or cannot be reached.
     """
     if scheduler is not None:
-        return _run_dask(fn, tasks, scheduler, progress)
+        return _run_dask(fn, tasks, scheduler, progress, connect_timeout_s)
     n = default_workers() if workers is None else workers
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ConfigError("workers", workers, "an integer >= 1")
@@ -113,14 +115,15 @@ def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], *, workers: int | None =
     return out
 
 
-def _run_dask(fn: Callable[[T], R], tasks: Sequence[T], scheduler: str, progress: Progress | None) -> list[R]:
+def _run_dask(fn: Callable[[T], R], tasks: Sequence[T], scheduler: str, progress: Progress | None,
+              timeout_s: float) -> list[R]:
     if not (isinstance(scheduler, str) and scheduler.startswith("tcp://") and ":" in scheduler[len("tcp://"):]):
         raise ConfigError("scheduler", scheduler, "an address tcp://HOST:PORT")
     from distributed import Client
     from distributed import as_completed as dask_completed
 
     try:
-        client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+        client = Client(scheduler, timeout=timeout_s)
     except (OSError, TimeoutError) as error:
         reason = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise ConfigError("scheduler", scheduler, f"a reachable Dask scheduler ({reason})") from None

@@ -8,10 +8,11 @@ the wall, where there is nothing to ramp):
 * ``press``: the hand (the device's hand, or the default one) moves its intent at constant speed
   from the handle's rest angle into a wall ``gap_rad`` away, ``press_depth_rad`` past its surface,
   and holds it there: the hand presses into and holds at the wall;
-* ``release``: the hand lets go of the handle on the wall surface, leaving a light constant push
-  ``push_Nm`` (a resting fingertip) that holds it against the wall; the handle alone, inertia and
-  physical damping on the wall, settles onto the equilibrium ``push / K``: the closed loop that
-  the sampled-data analysis (:mod:`haptics.stability_theory`) models.
+* ``release``: the hand lets go of the handle on the wall surface, leaving a resting fingertip
+  (``release_inertia_kgm2``, no stiffness, no damping) that pushes with a light constant torque
+  ``push_Nm`` and holds it against the wall; the handle, its inertia and physical damping on the
+  wall, settles onto the equilibrium ``push / K``: the closed loop that the sampled-data analysis
+  (:mod:`haptics.stability_theory`) models.
 
 Criterion (:func:`classify`), on the true handle angle: the probe's last three quarters are split
 into an early window (second quarter) and a late window (last quarter); ``A`` is the rms of the
@@ -74,6 +75,11 @@ class ProbeParams:
         press: time the intent takes to get there, at constant speed (> 0).
     push_Nm:
         release: constant push holding the handle against the wall (> 0).
+    release_inertia_kgm2:
+        release: inertia of the fingertip left on the handle (>= 0; default the default hand's). The
+        passivity controller's damping saturates at ``alpha_max`` = 0.05 N m s/rad, sized for a
+        handle with a hand on it: on the bare 1.2e-6 kg m^2 knob a sampled damper that large is
+        unstable by itself (above about ``2 m / T``).
     level_counts:
         Oscillation level, in encoder counts rms, above which a non-decaying oscillation is
         unstable (> 0).
@@ -86,6 +92,7 @@ class ProbeParams:
     press_depth_rad: float = 0.1
     press_rise_s: float = 0.05
     push_Nm: float = 0.02
+    release_inertia_kgm2: float = 2.0e-5
     level_counts: float = 2.0
     min_growth_per_s: float = -0.5
 
@@ -95,6 +102,7 @@ class ProbeParams:
         checks.positive("press_depth_rad", self.press_depth_rad)
         checks.positive("press_rise_s", self.press_rise_s)
         checks.positive("push_Nm", self.push_Nm)
+        checks.non_negative("release_inertia_kgm2", self.release_inertia_kgm2)
         checks.positive("level_counts", self.level_counts)
         checks.finite("min_growth_per_s", self.min_growth_per_s)
 
@@ -175,10 +183,6 @@ def ideal_device(physical_damping_Nms_rad: float, tick_s: float = 1e-3) -> Devic
     )
 
 
-#: The hand of the release probe: no impedance left, only the push of the intent.
-_LET_GO = HandParams(inertia_kgm2=0.0, stiffness_Nm_rad=0.0, damping_Nms_rad=0.0)
-
-
 def _probe_setup(name: str, config: DeviceConfig, probe: ProbeParams) -> tuple[DeviceConfig, Intent, WallParams]:
     if name == "press":
         wall = probe.gap_rad
@@ -187,7 +191,8 @@ def _probe_setup(name: str, config: DeviceConfig, probe: ProbeParams) -> tuple[D
     if name == "release":
         # the handle starts at rest on the surface (angle 0), pushed into the wall above it
         push = Push(probe.push_Nm, 0.0, 2.0 * probe.duration_s)
-        return dataclasses.replace(config, hand=_LET_GO), push, WallParams(angle_rad=0.0)
+        fingertip = HandParams(inertia_kgm2=probe.release_inertia_kgm2, stiffness_Nm_rad=0.0, damping_Nms_rad=0.0)
+        return dataclasses.replace(config, hand=fingertip), push, WallParams(angle_rad=0.0)
     raise ConfigError("probe", name, f"one of {', '.join(PROBES)}")
 
 

@@ -14,13 +14,13 @@ from haptics.zwidth_map import ZWidthMap
 __all__ = ["ideal_boundary", "write_map_figure"]
 
 
-def ideal_boundary(config: DeviceConfig, damping_Nms_rad: np.ndarray) -> np.ndarray:
-    """The sampled-data bound (N m/rad) of the release probe's device: the handle alone, its
-    inertia and viscous damping at the handle (the motor's through the ratio squared), with ideal
-    sensors and no Coulomb friction."""
+def ideal_boundary(config: DeviceConfig, damping_Nms_rad: np.ndarray, extra_inertia_kgm2: float) -> np.ndarray:
+    """The sampled-data bound (N m/rad) of the release probe's device: the handle with
+    ``extra_inertia_kgm2`` on it, its inertia and viscous damping at the handle (the motor's
+    through the ratio squared), with ideal sensors and no Coulomb friction."""
     m, mech = config.motor, config.mechanism
     n2 = mech.transmission_ratio**2
-    inertia = mech.handle_inertia_kgm2 + n2 * m.rotor_inertia_kgm2
+    inertia = mech.handle_inertia_kgm2 + n2 * m.rotor_inertia_kgm2 + extra_inertia_kgm2
     b = mech.handle_viscous_friction_Nms + n2 * m.viscous_friction_Nms
     return np.array([max_stable_stiffness(float(B), inertia_kgm2=inertia, physical_damping_Nms_rad=b,
                                           period_s=config.simulation.tick_s, rtol=1e-6) for B in damping_Nms_rad])
@@ -34,7 +34,7 @@ def write_map_figure(zmap: ZWidthMap, config: DeviceConfig, path: Path, title: s
     k, b = zmap.grid.stiffness(), zmap.grid.damping()
     bb, kk = np.meshgrid(b, k)
     fine = np.linspace(b[0], b[-1], 200)
-    bound = ideal_boundary(config, fine)
+    bound = ideal_boundary(config, fine, zmap.probe.release_inertia_kgm2)
     for ax, source in zip(axes, zmap.sources, strict=True):
         stable = zmap.stable(source)
         ax.scatter(1e3 * bb[stable], kk[stable], marker="o", s=18, color="tab:green", label="stable")

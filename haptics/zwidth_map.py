@@ -105,6 +105,7 @@ class ZWidthMap:
     grid: Grid
     passivity: bool
     seed: int
+    probe: ProbeParams
     points: list[PointResult]
     elapsed_s: float
 
@@ -219,5 +220,5 @@ def sweep(sources: tuple[str, ...], grid: Grid, config: DeviceConfig, *, probe: 
     bar = Progress(len(tasks), "zwidth") if progress else None
     start = time.perf_counter()
     points = run_tasks(run_point, tasks, workers=workers, scheduler=scheduler, progress=bar)
-    return ZWidthMap(sources=tuple(sources), grid=grid, passivity=passivity, seed=seed, points=points,
+    return ZWidthMap(sources=tuple(sources), grid=grid, passivity=passivity, seed=seed, probe=probe, points=points,
                      elapsed_s=time.perf_counter() - start)

@@ -1,0 +1,95 @@
+"""Z-width: the released handle's largest stable K against the eigenvalue bound, the criterion's
+independence from the run's length, the passivity controller's effect, the command line."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from haptics.cli import main
+from haptics.scenarios import scenario
+from haptics.stability_theory import max_stable_stiffness
+from haptics.zwidth import PROBES, PointTask, ProbeParams, classify, ideal_device, run_point, run_probe
+
+#: Inertia at the handle of the default knob: rotor 1.03e-6 + handle 0.2e-6 kg m^2.
+KNOB_INERTIA = 10.3e-7 + 2.0e-7
+IDEAL_COUNT = 2 * math.pi / 2**40
+
+
+@pytest.mark.parametrize("rate_Hz", [1000.0, 2000.0])
+@pytest.mark.parametrize("b", [1e-4, 4e-4])
+@pytest.mark.parametrize("B_over_b", [-0.5, 0.0, 1.0, 3.0])
+def test_released_handle_stable_up_to_the_eigenvalue_bound_within_5_percent(rate_Hz, b, B_over_b):
+    """Ideal device (pure torque drive, no friction, no quantisation, RK4 plant), encoder difference,
+    the bare knob (no fingertip left on it): stable at 0.95 of the bound of the sampled closed
+    loop, unstable at 1.05 of it."""
+    T, B = 1.0 / rate_Hz, B_over_b * b
+    k_max = max_stable_stiffness(B, inertia_kgm2=KNOB_INERTIA, physical_damping_Nms_rad=b, period_s=T)
+    probe = ProbeParams(duration_s=0.6, release_inertia_kgm2=0.0)
+    config = ideal_device(b, T)
+    verdicts = []
+    for side in (0.95, 1.05):
+        r = run_probe("release", source="encoder", stiffness_Nm_rad=side * k_max, damping_Nms_rad=B, config=config,
+                      probe=probe, passivity=False, seed=0)
+        verdicts.append(classify(r, probe, "release", IDEAL_COUNT))
+    below, above = verdicts
+    assert below.stable and not above.stable, (below, above)
+    # the growth rates bracket zero: |sigma| at +-5 % is 1-30 /s here, far from the criterion's
+    # -0.5 /s (a run 0.6 s long measures it between windows 0.3 s apart)
+    assert below.growth_per_s < 0.0
+
+
+DEFAULT = scenario("wall").device
+POINTS = [(k, b) for k in (0.3, 1.0, 3.0) for b in (0.0, 0.001, 0.003)]
+
+
+def test_verdicts_do_not_flip_with_the_run_length():
+    verdicts = {}
+    for duration in (0.8, 1.0, 1.25):
+        probe = ProbeParams(duration_s=duration)
+        verdicts[duration] = [
+            run_point(PointTask(source="encoder", stiffness_Nm_rad=k, damping_Nms_rad=b, index=(0, i, 0), seed=3,
+                                config=DEFAULT, probe=probe, passivity=False)).stable
+            for i, (k, b) in enumerate(POINTS)]
+    assert verdicts[0.8] == verdicts[1.0] == verdicts[1.25]
+    assert any(verdicts[1.0]) and not all(verdicts[1.0])  # both kinds among the points
+
+
+def test_passivity_controller_extends_the_encoder_stable_region():
+    # K = 0.3 N m/rad, B = 0 is past the encoder difference's boundary without the controller
+    def point(passivity: bool):
+        return run_point(PointTask(source="encoder", stiffness_Nm_rad=0.3, damping_Nms_rad=0.0, index=(0, 0, 0),
+                                   seed=0, config=DEFAULT, probe=ProbeParams(), passivity=passivity))
+
+    off, on = point(False), point(True)
+    assert not off.stable and on.stable, (off.reason, on.reason)
+    assert [v.probe for v in on.probes] == list(PROBES)
+
+
+def test_command_line_sweep_writes_map_points_and_summary(tmp_path, capsys):
+    out = tmp_path / "z"
+    code = main(["zwidth", "--velocity", "encoder", "current", "--grid", "0.3:3:2,0:0.002:2", "--duration", "0.3",
+                 "--workers", "1", "--out", str(out), "--json"])
+    assert code == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["points"] == 8 and set(summary["sources"]) == {"encoder", "current"}
+    assert (out / "map.png").stat().st_size > 10_000
+    rows = (out / "points.csv").read_text().splitlines()
+    assert len(rows) == 9 and rows[0].startswith("source,i_K,i_B,K_Nm_rad,B_Nms_rad,stable")
+    assert summary == json.loads((out / "summary.json").read_text())
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--grid", "1:0.1:5,0:1:3"], "haptics: error: grid = '1:0.1:5,0:1:3': expected K_LOW:K_HIGH:N_K,B_LOW:B_HIGH:N_B"),
+    (["--grid", "0.1:1:5"], "haptics: error: grid = '0.1:1:5': expected"),
+    (["--grid", "0.1:1:1,0:1:3"], "haptics: error: grid = '0.1:1:1,0:1:3': expected"),
+    (["--duration", "-1"], "haptics: error: duration = -1.0: expected a number > 0"),
+    (["--workers", "0"], "haptics: error: workers = 0: expected an integer >= 1"),
+    (["--scheduler", "nohost:1"], "haptics: error: scheduler = 'nohost:1': expected an address tcp://HOST:PORT"),
+])
+def test_bad_input_is_one_line_and_status_2(tmp_path, capsys, args, message):
+    code = main(["zwidth", "--grid", "0.3:3:2,0:0.002:2", "--out", str(tmp_path / "z"), *args])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith(message) and err.count("\n") == 1
