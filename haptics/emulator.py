@@ -11,8 +11,10 @@ every tick of its own clock (``time.perf_counter_ns``, missed periods skipped, n
    would read (see :mod:`haptics.protocol`).
 
 Between ticks it answers HELLO (with INFO), PING (with PONG) and takes COMMAND frames. The
-watchdog: no valid COMMAND with the ``KICK`` flag for ``watchdog_s`` turns the motors off and
-raises the ``WATCHDOG`` flag in every STATUS frame until the next kick. The board starts
+watchdog counts the board's ticks: the first tick that begins more than ``watchdog_s`` after the
+tick in which the last valid COMMAND with ``KICK`` arrived runs with the motors off (so they stop
+between ``watchdog_s`` and one tick more after the kick), and every STATUS frame from the one
+sampled at its end raises the ``WATCHDOG`` flag, until the next kick. The board starts
 disabled (motors off, the watchdog not armed) and streams STATUS frames from the start.
 
 Emulator only (no board can do it): HELLO with ``RESTART`` also restarts the plant at rest and

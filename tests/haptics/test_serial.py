@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from estimation import ConfigError
+from haptics.cli import main
 from haptics.emulator_process import EmulatorProcess
 from haptics.link_run import link_loop
 from haptics.link_stats import LinkEvent
@@ -142,8 +143,7 @@ def test_command_line_run_over_the_link(board):
     (["--device", "serial:/nonexistent/port"], "device = 'serial:/nonexistent/port': expected a serial port"),
     (["--clock", "board"], "clock = 'board': expected a device with its own clock"),
 ])
-def test_command_line_bad_device_arguments(args, message):
-    out = subprocess.run([sys.executable, "-m", "haptics", "run", "wall", "--duration", "0.01", *args],
-                         capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2
-    assert out.stderr.startswith("haptics: error: ") and message in out.stderr and out.stderr.count("\n") == 1
+def test_command_line_bad_device_arguments(args, message, capsys):
+    assert main(["run", "wall", "--duration", "0.01", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("haptics: error: ") and message in err and err.count("\n") == 1
