@@ -17,6 +17,10 @@ read by the encoder and the Hall sensor at 1 kHz.
   ``|bias| <= bias_limit_pct`` and ``noise <= noise_limit_pct`` of the speed (defaults 5 %,
   the top of the paper's 2-5 % band, and 10 %, a signal-to-noise of 10). A bias whose
   standard error is larger than the limit cannot be told from zero: hold longer.
+* Load-driven motion: the bridge holds the voltage of 1 rev/s while the dynamometer's speed source
+  swings ``load_amplitude_rad_s`` about it at each of ``load_frequencies_Hz``: the speed changes
+  by a torque no motor model knows (as a hand's), so a model-based estimator's delay shows here
+  and not on the voltage-driven sinusoids below. Per estimator the rms error and the delay.
 * Fast sinusoidal commands (the paper's Fig. 9), the motor free (no dynamometer):
   ``V = A sin(2 pi f t)``; per estimator the
   rms error and the delay (lag of the peak of the cross-correlation with the true speed,
@@ -42,7 +46,7 @@ from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.device import SimulatedDevice
 from haptics.driver import DriverParams
-from haptics.hand import HandParams, SpeedHold
+from haptics.hand import HandParams, Sinusoid, SpeedHold
 
 #: The held-speed coupling (see the module docstring).
 DYNAMOMETER = HandParams(inertia_kgm2=0.0, stiffness_Nm_rad=0.0, damping_Nms_rad=0.01)
@@ -89,6 +93,8 @@ class VelocityExperiment:
         Held motor speeds, rev/s (each > 0).
     settle_s, hold_s:
         Time to settle at each speed, then time scored.
+    load_frequencies_Hz, load_amplitude_rad_s:
+        The dynamometer's speed swings about 1 rev/s (scored like the sinusoids).
     sine_frequencies_Hz, sine_amplitude_V, sine_duration_s:
         The sinusoidal voltage commands; the first 0.2 s of each are not scored.
     bias_limit_pct, noise_limit_pct:
@@ -97,9 +103,11 @@ class VelocityExperiment:
         Seed of the sensors' noise.
     """
 
-    speeds_rev_s: tuple[float, ...] = (0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 5.0)
+    speeds_rev_s: tuple[float, ...] = (0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 5.0)
     settle_s: float = 0.5
     hold_s: float = 5.0
+    load_frequencies_Hz: tuple[float, ...] = (5.0, 20.0)
+    load_amplitude_rad_s: float = 5.0
     sine_frequencies_Hz: tuple[float, ...] = (5.0, 20.0)
     sine_amplitude_V: float = 2.0
     sine_duration_s: float = 1.2
@@ -117,6 +125,9 @@ class VelocityExperiment:
         checks.positive("hold_s", self.hold_s)
         for f in self.sine_frequencies_Hz:
             checks.positive("sine_frequencies_Hz", f)
+        for f in self.load_frequencies_Hz:
+            checks.positive("load_frequencies_Hz", f)
+        checks.positive("load_amplitude_rad_s", self.load_amplitude_rad_s)
         checks.positive("sine_amplitude_V", self.sine_amplitude_V)
         if self.sine_duration_s <= 0.2:
             raise ConfigError("sine_duration_s", self.sine_duration_s, "more than the 0.2 s not scored")
@@ -142,6 +153,7 @@ class VelocityResult:
     config: DeviceConfig
     held: list[dict[str, Any]]
     lowest_resolved_rev_s: dict[str, float | None]
+    load: list[dict[str, Any]]
     sine: list[dict[str, Any]]
     runs: dict[str, Run]
     elapsed_s: float = 0.0
@@ -166,6 +178,7 @@ class VelocityResult:
             "criterion": {"bias_limit_pct": e.bias_limit_pct, "noise_limit_pct": e.noise_limit_pct},
             "held": self.held,
             "lowest_resolved_rev_s": self.lowest_resolved_rev_s,
+            "load": self.load,
             "sine": self.sine,
             "figures": self.figures,
             "elapsed_s": round(self.elapsed_s, 3),
@@ -173,19 +186,22 @@ class VelocityResult:
 
     def table(self) -> str:
         """The results as text: one row per estimator, one column per held speed (bias % and
-        noise rad/s), then its lowest resolved speed and its error and delay on each sinusoid.
+        noise rad/s), then its lowest resolved speed and its error and delay on each load swing and
+        each sinusoid.
         ``results.json`` (``--json``) has every number, with the biases' standard errors."""
         labels = self.labels()
         name_w = max(len(x) for x in labels) + 2
         speeds = "".join(f"{format(r['target_rev_s'], 'g') + ' rev/s':>15}" for r in self.held)
-        sines = "".join(f"{'sine ' + format(r['frequency_Hz'], 'g') + ' Hz':>16}" for r in self.sine)
-        lines = ["held speeds: bias % / noise rms rad/s; lowest resolved speed; sinusoids: rms error rad/s / delay ms",
+        sines = "".join(f"{'load ' + format(r['frequency_Hz'], 'g') + ' Hz':>16}" for r in self.load)
+        sines += "".join(f"{'sine ' + format(r['frequency_Hz'], 'g') + ' Hz':>16}" for r in self.sine)
+        lines = ["held speeds: bias % / noise rms rad/s; lowest resolved speed; load swings and sinusoids: "
+                 "rms error rad/s / delay ms",
                  f"{'estimator':<{name_w}}{speeds}{'lowest':>12}{sines}"]
         for x in labels:
             cells = "".join(f"{r['estimators'][x]['bias_pct']:>+8.2f}/{r['estimators'][x]['noise_rad_s']:<6.3f}"
                             for r in self.held)
             sine = "".join(f"{r['estimators'][x]['rms_error_rad_s']:>9.2f}/{r['estimators'][x]['delay_ms']:<6.2f}"
-                           for r in self.sine)
+                           for r in (*self.load, *self.sine))
             lines.append(f"{x:<{name_w}}{cells}{_fmt_speed(self.lowest_resolved_rev_s[x]):>12}{sine}")
         e = self.experiment
         lines.append(f"(resolved: |bias| <= {e.bias_limit_pct:g} % and noise <= {e.noise_limit_pct:g} % of the "
@@ -274,6 +290,19 @@ def run_velocity_experiment(config: DeviceConfig, experiment: VelocityExperiment
         held.append(row)
         runs[f"held {target:g} rev/s"] = Run(block, truth, estimates, scored)
     lowest = {label: _lowest_resolved(held, label, experiment) for label in labels}
+    load: list[dict[str, Any]] = []
+    w_load = REV
+    v_load = bench.motor.steady_voltage(w_load) + bench.driver.dead_time_error_V
+    for f in experiment.load_frequencies_Hz:
+        n = round(experiment.sine_duration_s / dt)
+        swing = Sinusoid(experiment.load_amplitude_rad_s / (2.0 * math.pi * f), f)
+        device = SimulatedDevice(dyno, rng=rng, intent=SpeedHold(w_load) + swing)
+        block, truth = _record(device, np.full(n, v_load))
+        estimates = _estimate(experiment.variants, bench, block)
+        scored = slice(round(0.2 / dt), n)
+        load.append({"frequency_Hz": f, "amplitude_rad_s": experiment.load_amplitude_rad_s,
+                     "estimators": _dynamic_scores(labels, estimates, truth, scored, dt)})
+        runs[f"load {f:g} Hz"] = Run(block, truth, estimates, scored)
     sine: list[dict[str, Any]] = []
     device = SimulatedDevice(bench, rng=rng)
     for f in experiment.sine_frequencies_Hz:
@@ -283,17 +312,24 @@ def run_velocity_experiment(config: DeviceConfig, experiment: VelocityExperiment
         block, truth = _record(device, experiment.sine_amplitude_V * np.sin(2.0 * math.pi * f * t))
         estimates = _estimate(experiment.variants, bench, block)
         scored = slice(round(0.2 / dt), n)
-        row = {"frequency_Hz": f, "amplitude_V": experiment.sine_amplitude_V,
-               "true_peak_rad_s": round(float(np.abs(truth[scored]).max()), 4), "estimators": {}}
-        for label in labels:
-            err = estimates[label][scored] - truth[scored]
-            row["estimators"][label] = {
-                "rms_error_rad_s": round(float(np.sqrt(np.mean(err * err))), 5),
-                "delay_ms": round(1e3 * delay_s(estimates[label][scored], truth[scored], dt), 3),
-            }
-        sine.append(row)
+        sine.append({"frequency_Hz": f, "amplitude_V": experiment.sine_amplitude_V,
+                     "true_peak_rad_s": round(float(np.abs(truth[scored]).max()), 4),
+                     "estimators": _dynamic_scores(labels, estimates, truth, scored, dt)})
         runs[f"sine {f:g} Hz"] = Run(block, truth, estimates, scored)
-    return VelocityResult(experiment, bench, held, lowest, sine, runs, time.perf_counter() - started)
+    return VelocityResult(experiment, bench, held, lowest, load, sine, runs, time.perf_counter() - started)
+
+
+def _dynamic_scores(labels: list[str], estimates: dict[str, NDArray], truth: NDArray[np.float64], scored: slice,
+                    dt: float) -> dict[str, dict[str, float]]:
+    """Per estimator, the rms error and the delay over the scored ticks."""
+    scores = {}
+    for label in labels:
+        err = estimates[label][scored] - truth[scored]
+        scores[label] = {
+            "rms_error_rad_s": round(float(np.sqrt(np.mean(err * err))), 5),
+            "delay_ms": round(1e3 * delay_s(estimates[label][scored], truth[scored], dt), 3),
+        }
+    return scores
 
 
 def _lowest_resolved(held: list[dict[str, Any]], label: str, experiment: VelocityExperiment) -> float | None:

@@ -121,5 +121,12 @@ def write_figures(result: VelocityResult, out_dir: str | Path) -> list[str]:
             _traces(result, name, shown, path,
                     f"Tracking a sinusoidal voltage command, {name} (cf. paper Fig. 9)", window_s=0.4)
             written.append(path)
+    for name in result.runs:
+        if name.startswith("load"):
+            path = out / f"load_{name.split()[1]}_Hz.png"
+            shown = [x for x in ("fused", "kalman-ca", "encoder") if x in labels] or result.labels()[:1]
+            _traces(result, name, shown, path,
+                    f"Speed swung by the dynamometer (a load torque no model knows), {name}", window_s=0.4)
+            written.append(path)
     result.figures = [str(p) for p in written]
     return result.figures

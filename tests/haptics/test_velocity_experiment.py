@@ -79,8 +79,9 @@ def test_delay_of_a_shifted_signal():
 
 def test_json_and_table(quick):
     data = quick.to_json()
-    assert set(data) == {"setup", "estimators", "criterion", "held", "lowest_resolved_rev_s", "sine", "figures",
-                         "elapsed_s"}
+    assert set(data) == {"setup", "estimators", "criterion", "held", "lowest_resolved_rev_s", "load", "sine",
+                         "figures", "elapsed_s"}
+    assert set(data["load"][0]["estimators"]["fused"]) == {"rms_error_rad_s", "delay_ms"}
     assert set(data["lowest_resolved_rev_s"]) == set(quick.labels())
     assert set(data["held"][0]["estimators"]["current"]) == {"bias_pct", "bias_se_pct", "noise_rad_s"}
     json.dumps(data)
@@ -96,11 +97,24 @@ def test_lowest_resolved_follows_the_criterion(quick):
     assert quick.lowest_resolved_rev_s["encoder-window"] == 0.2
 
 
+def test_a_model_based_estimator_is_late_only_on_motion_its_model_does_not_know(quick):
+    """The fused filter predicts voltage-driven motion (its input), so on the sinusoidal command its
+    delay is within a tick of none; a load torque it only learns from the encoder, through its
+    random-walk load state, as a constant-acceleration Kalman filter does: on the 20 Hz speed swing
+    of the dynamometer it is late by more than half a tick."""
+    sine = quick.sine[0]["estimators"]["fused"]
+    load = next(r for r in quick.load if r["frequency_Hz"] == 20.0)["estimators"]["fused"]
+    assert abs(sine["delay_ms"]) < 0.5
+    assert load["delay_ms"] > 0.5
+
+
 def test_bad_experiment_values():
     with pytest.raises(ConfigError, match="speeds_rev_s"):
         VelocityExperiment(speeds_rev_s=(0.0,))
     with pytest.raises(ConfigError, match="hold_s"):
         VelocityExperiment(hold_s=-1.0)
+    with pytest.raises(ConfigError, match="load_amplitude_rad_s"):
+        VelocityExperiment(load_amplitude_rad_s=0.0)
 
 
 def test_command_line_runs_the_default_experiment_in_under_a_minute(tmp_path):
@@ -110,7 +124,7 @@ def test_command_line_runs_the_default_experiment_in_under_a_minute(tmp_path):
     data = json.loads(proc.stdout)
     assert data["elapsed_s"] < 60
     assert [row["target_rev_s"] for row in data["held"]][:4] == [0.05, 0.1, 0.15, 0.2]
-    assert len(data["figures"]) == 5
+    assert len(data["figures"]) == 7
     for path in data["figures"]:
         with open(path, "rb") as f:
             assert f.read(8) == b"\x89PNG\r\n\x1a\n"
