@@ -147,3 +147,23 @@ def test_command_line_bad_device_arguments(args, message, capsys):
     assert main(["run", "wall", "--duration", "0.01", *args]) == 2
     err = capsys.readouterr().err
     assert err.startswith("haptics: error: ") and message in err and err.count("\n") == 1
+
+
+def test_a_run_over_the_link_records_its_link_statistics(board, tmp_path):
+    from haptics.recording import RecordingParams
+    from haptics.replay import read_recording
+
+    path = tmp_path / "link.rrd"
+    loop = link_loop(WALL, board.port, LoopParams(shadows=()), config=WALL.device,
+                     recording=RecordingParams(path=path))
+    try:
+        r = loop.run(1.0)
+    finally:
+        loop.device.close()
+    assert not r.recording_error
+    recording = read_recording(path)
+    ticks, values = recording.signals["link"]
+    assert np.array_equal(ticks, np.arange(1000))
+    for j, name in enumerate(("link_event", "link_latency_us", "link_backlog")):
+        assert np.array_equal(values[:, j], r.columns[name], equal_nan=True)
+    assert recording.run["device"] == f"serial:{board.port}" and recording.ticks == 1000
