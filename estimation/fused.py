@@ -59,7 +59,8 @@ squares (never below zero), the classical errors-in-variables correction. An exp
 (forgetting time ``adapt_time_s``; the sums are accumulated every tick and solved every
 :data:`ADAPT_TICKS` ticks, with a ridge of :data:`RIDGE_V2_S` V^2 s pulling the slope to 1/R_0,
 so that a constant current, a line through one point, leaves R at R_0) gives
-``R_hat = 1 / slope``, clipped to [0.5, 2] R_0. The model takes it as a known input, ``u = V + (R_0 - R_hat) i_hat`` (i_hat the
+``R_hat = 1 / slope``, clipped to [0.5, 2] R_0. The model takes it as a known input,
+``u = V + (R_0 - R_hat) i_hat`` (i_hat the
 previous tick's current estimate), so that ``v_d`` only carries the rest (the offset). Telling R
 from the offset needs the voltage across R to vary (excitation); the speed is unbiased either
 way (the encoder pins it), and the adaptation makes the model right during current changes,
@@ -164,7 +165,8 @@ class Fused(Estimator):
         self._decay = math.exp(-ADAPT_TICKS * setup.dt_s / p.adapt_time_s)
         self._ridge = RIDGE_V2_S / setup.dt_s
         self._K_over_2T = 0.5 * setup.torque_constant_NmA / setup.dt_s
-        self._var_b = p.voltage_noise_V ** 2 + (setup.torque_constant_NmA * setup.rad_per_count / setup.dt_s) ** 2 / 24.0
+        k_delta_t = setup.torque_constant_NmA * setup.rad_per_count / setup.dt_s
+        self._var_b = p.voltage_noise_V ** 2 + k_delta_t ** 2 / 24.0
         self.reset()
 
     def reset(self) -> None:

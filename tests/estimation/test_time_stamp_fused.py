@@ -133,7 +133,8 @@ def test_fused_without_adaptation_keeps_its_resistance(swing_run):
 
 
 def test_fused_builds_without_inductance():
-    """L = 0 is allowed by the set-up: the current is then algebraic, modelled with an L/R of T / 20 (it settles within the tick all the same, to e^-20)."""
+    """L = 0 is allowed by the set-up: the current is then algebraic, modelled with an L/R of T / 20
+    (it settles within the tick all the same, to e^-20)."""
     est = make_estimator("fused", EstimatorSetup(inductance_H=0.0))
     w = est.estimate(edges_block(np.full(200, 3.0)))
     assert np.all(np.isfinite(w))
