@@ -8,6 +8,12 @@ the pull back to the device. The proxy does not rotate, slides without friction 
 is not slowed by the space's damping (the coupling's damper is its only drag), so at rest
 against a wall it sits where the wall stops it.
 
+The space's damping is the table's drag on the objects: pymunk scales every body's velocity by
+``d^h`` each step ``h`` (``v' = d^h v + F h / m``). Whoever pushes the proxy adds
+:meth:`PlanarWorld.undamping_Ns_m` times its velocity to the push, ``m (1 - d^h) / h``, which
+gives back exactly what the damping takes (``v' = v + F h / m``), inside pymunk's own step:
+no Python callback per step.
+
 Contact settings: pymunk's defaults are scaled for pixels (0.1 of slop); here the slop is 10 um,
 so a proxy resting on a wall overlaps it by at most that. The space's ``damping`` is the table's
 viscous drag on the objects: the fraction of its velocity a free object keeps after one second.
@@ -70,10 +76,6 @@ class WorldParams:
         checks.integer_at_least("iterations", self.iterations, 1)
 
 
-def _undamped(body: pymunk.Body, gravity: tuple[float, float], damping: float, dt: float) -> None:
-    pymunk.Body.update_velocity(body, gravity, 1.0, dt)
-
-
 class PlanarWorld(ABC):
     """A pymunk world with a proxy (module docstring).
 
@@ -99,7 +101,6 @@ class PlanarWorld(ABC):
         space.iterations = p.iterations
         proxy = pymunk.Body(p.proxy_mass_kg, math.inf)
         proxy.position = (x_m, y_m)
-        proxy.velocity_func = _undamped
         shape = pymunk.Circle(proxy, p.proxy_radius_m)
         shape.friction = 1.0  # times each object's own: walls 0, the puck its coefficient
         shape.collision_type = PROXY
@@ -117,6 +118,12 @@ class PlanarWorld(ABC):
             wall.elasticity = 0.5
             space.add(wall)
         self._add_objects(space)
+
+    def undamping_Ns_m(self, h_s: float) -> float:
+        """``m (1 - d^h) / h``: the force per unit of the proxy's velocity (N s/m) that, added to a
+        push held over a step of ``h_s``, cancels the space's damping on the proxy (module docstring)."""
+        # pymunk: v' = d^h v + (F / m) h; with F + c v, c = m (1 - d^h) / h, v' = v + (F / m) h
+        return self.params.proxy_mass_kg * (1.0 - self.params.damping_per_s ** h_s) / h_s
 
     def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         self.touching += 1

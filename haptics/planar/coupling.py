@@ -10,7 +10,14 @@ the coupling's force on the proxy is
 
 and the device receives the opposite of its mean over the tick, ``F = -(1/n) sum F_c``: the
 impulse the proxy received, given back, so the coupling exchanges momentum between device and
-world exactly. Default: 2 substeps of 0.5 ms.
+world exactly. The push on the proxy also carries the world's undamping term
+(:meth:`scenes.planar_worlds.PlanarWorld.undamping_Ns_m`), which cancels the space's damping on
+it and is not part of ``F_c``. Default: 2 substeps of 0.5 ms.
+
+Per substep the coupling asks pymunk three things (the proxy's velocity, its force set, the
+step) and reads the proxy's position after the step, which is where the next substep, or the
+next tick, starts: the world is stepped only here, so the position at a tick's start is the
+one the last tick ended at.
 
 Stability (the documented bound). On the device side the coupling is a sampled spring of a
 one-tick zero-order hold on the end effector, which the hand damps by ``b_h``; it stays passive
@@ -90,29 +97,31 @@ class VirtualCoupling:
     def reset(self, x_m: float, y_m: float) -> None:
         """The world rebuilt, its proxy at rest at ``(x_m, y_m)``."""
         self.world.reset(x_m, y_m)
+        self._undamp = self.world.undamping_Ns_m(self._h)
         self.fx = self.fy = 0.0
-        self.proxy_x, self.proxy_y = x_m, y_m
+        self.proxy_x, self.proxy_y = self.world.proxy.position
         self.touching = 0
 
     def render(self, x: float, y: float, vx: float, vy: float) -> None:
         """Step the world over one tick with the end effector at ``(x, y)`` moving at ``(vx, vy)``."""
         world = self.world
         proxy, step = world.proxy, world.space.step
-        k, b, h = self._k, self._b, self._h
+        k, b, h, undamp = self._k, self._b, self._h, self._undamp
+        px, py = self.proxy_x, self.proxy_y
         sum_x = sum_y = 0.0
         for _ in range(self._n):
-            px, py = proxy.position
             pvx, pvy = proxy.velocity
             # F_c = k (p - p_proxy) + b (v - v_proxy), on the proxy
             fx = k * (x - px) + b * (vx - pvx)
             fy = k * (y - py) + b * (vy - pvy)
-            proxy.force = (fx, fy)
+            proxy.force = (fx + undamp * pvx, fy + undamp * pvy)
             step(h)
+            px, py = proxy.position
             sum_x += fx
             sum_y += fy
         # the device gets the opposite of the mean: the impulse returned
         inv_n = 1.0 / self._n
         self.fx = -sum_x * inv_n
         self.fy = -sum_y * inv_n
-        self.proxy_x, self.proxy_y = proxy.position
+        self.proxy_x, self.proxy_y = px, py
         self.touching = world.touching

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from estimation.errors import ConfigError
-from haptics.planar.coupling import VirtualCoupling
+from haptics.planar.coupling import CouplingParams, VirtualCoupling
 from scenes.planar_worlds import MazeWorld, PuckParams, PuckWorld, StraightWall, WorldParams
 
 
@@ -35,6 +35,27 @@ def test_a_pushed_and_released_puck_keeps_its_momentum_within_the_damping():
     assert math.hypot(*v1) == pytest.approx(speed0 * kept, rel=1e-9)
     assert math.atan2(v1.y, v1.x) == pytest.approx(math.atan2(v0.y, v0.x), abs=1e-12)  # the same direction
     assert puck.mass * math.hypot(*v1) == pytest.approx(puck.mass * speed0 * kept, rel=1e-9)
+
+
+def test_the_space_damping_slows_the_puck_and_not_the_proxy():
+    """With the coupling's gains at zero the push on the proxy is only the world's undamping term:
+    the proxy coasts at its speed (to rounding, 1e-15 a step over 2000 steps) while the space keeps
+    damping^t of the puck's."""
+    world = PuckWorld(puck=PuckParams(x_m=-0.015, y_m=0.09))
+    coupling = VirtualCoupling(world, CouplingParams(stiffness_N_m=0.0, damping_Ns_m=0.0), 1e-3)
+    coupling.reset(0.0, 0.07)
+    world.proxy.velocity = (0.01, 0.002)
+    world.puck.velocity = (0.01, 0.0)
+    for _ in range(1000):
+        coupling.render(0.0, 0.07, 0.0, 0.0)
+    assert world.touching == 0
+    assert tuple(world.proxy.velocity) == pytest.approx((0.01, 0.002), rel=1e-12)
+    # semi-implicit Euler at constant speed: 1 s at 10 and 2 mm/s
+    assert (coupling.proxy_x, coupling.proxy_y) == pytest.approx((0.01, 0.072), rel=1e-9)
+    assert world.puck.velocity.x == pytest.approx(0.01 * WorldParams().damping_per_s, rel=1e-9)
+    # the term is what pymunk's damping takes over a step: m (1 - d^h) / h
+    h = 5e-4
+    assert world.undamping_Ns_m(h) == pytest.approx(0.02 * (1 - 0.3**h) / h, rel=1e-12)
 
 
 def test_the_proxy_rests_on_the_wall_within_the_slop():
