@@ -13,6 +13,7 @@ and N.
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import math
 from collections.abc import Sequence
@@ -98,20 +99,23 @@ class Waypoints(PlanarIntent):
             if not t1 > t0:
                 raise ConfigError("points", self.points, "strictly increasing times")
         object.__setattr__(self, "points", points)
+        object.__setattr__(self, "_times", tuple(p[0] for p in points))
 
     def __call__(self, t: float) -> tuple[float, float, float, float, float, float]:
         points = self.points
         if t <= points[0][0]:
             return points[0][1], points[0][2], 0.0, 0.0, 0.0, 0.0
-        for (t0, x0, y0), (t1, x1, y1) in itertools.pairwise(points):
-            if t < t1:
-                span = t1 - t0
-                s = math.pi * (t - t0) / span
-                # p = p0 + (p1 - p0) (1 - cos s)/2, s from 0 to pi over the leg
-                blend = 0.5 * (1.0 - math.cos(s))
-                rate = 0.5 * math.pi * math.sin(s) / span
-                return x0 + (x1 - x0) * blend, y0 + (y1 - y0) * blend, (x1 - x0) * rate, (y1 - y0) * rate, 0.0, 0.0
-        return points[-1][1], points[-1][2], 0.0, 0.0, 0.0, 0.0
+        # the leg from point i - 1 to point i: t_{i-1} <= t < t_i
+        i = bisect.bisect_right(self._times, t)
+        if i == len(points):
+            return points[-1][1], points[-1][2], 0.0, 0.0, 0.0, 0.0
+        (t0, x0, y0), (t1, x1, y1) = points[i - 1], points[i]
+        span = t1 - t0
+        s = math.pi * (t - t0) / span
+        # p = p0 + (p1 - p0) (1 - cos s)/2, s from 0 to pi over the leg
+        blend = 0.5 * (1.0 - math.cos(s))
+        rate = 0.5 * math.pi * math.sin(s) / span
+        return x0 + (x1 - x0) * blend, y0 + (y1 - y0) * blend, (x1 - x0) * rate, (y1 - y0) * rate, 0.0, 0.0
 
 
 @dataclass(frozen=True)
