@@ -286,7 +286,9 @@ class PlanarLoop:
         overran = False
 
         gc_was_enabled = gc.isenabled()
-        gc.collect()
+        # no collection inside the ticks; none before them either (it would only cost time, 10 ms and
+        # more with a large heap): what exists now is frozen, so a collection forced during the run
+        # stays short, and is collected as usual after it
         gc.freeze()
         gc.disable()
         try:
@@ -341,9 +343,13 @@ class PlanarLoop:
                 render(x, y, vx, vy)
                 fx, fy = renderer.fx, renderer.fy
                 # the port observer: the coupling force against J qdot_hat of the observer's speeds
-                velocity(o0, o1)
-                port_x.update(fx, kin.vx)
-                port_y.update(fy, kin.vy)
+                if obs_i:
+                    velocity(o0, o1)
+                    ovx, ovy = kin.vx, kin.vy
+                else:  # the observer's speeds are the source's: J qdot_hat is (vx, vy)
+                    ovx, ovy = vx, vy
+                port_x.update(fx, ovx)
+                port_y.update(fy, ovy)
                 # the workspace's boundary spring
                 wx = k_ws * (x_min - x) if x < x_min else (k_ws * (x_max - x) if x > x_max else 0.0)
                 wy = k_ws * (y_min - y) if y < y_min else (k_ws * (y_max - y) if y > y_max else 0.0)
