@@ -167,3 +167,17 @@ def test_a_run_over_the_link_records_its_link_statistics(board, tmp_path):
     for j, name in enumerate(("link_event", "link_latency_us", "link_backlog")):
         assert np.array_equal(values[:, j], r.columns[name], equal_nan=True)
     assert recording.run["device"] == f"serial:{board.port}" and recording.ticks == 1000
+
+
+def test_the_host_clock_can_pace_the_loop_over_the_link(board):
+    """``clock="host"``: the wall clock paces the ticks, each takes the board's next frame."""
+    loop = link_loop(WALL, board.port, LoopParams(shadows=(), realtime=True, clock="host"), config=WALL.device)
+    try:
+        r = loop.run(0.5)
+    finally:
+        loop.device.close()
+    link = r.summary()["link"]
+    assert r.ticks == 500 and r.timing["mode"] == "realtime"
+    # every tick took a frame (the next, or the newest when it fell behind) or timed out
+    assert link["frames"] + link["timeouts"] == 500 and link["frames"] > 400
+    assert link["disconnects"] == 0 and link["crc_errors"] == 0
