@@ -38,9 +38,12 @@ def format_summary(summary: dict[str, Any]) -> str:
     ]
     for event in c["events"]:
         release = "open" if event["release_tick"] is None else f"{event['duration_s']:.3f} s"
+        # the contact's energy is the true port energy: a simulated device's only
+        energy = (f", energy in {event['energy_in_J'] * 1e3:.3f} / out {event['energy_out_J'] * 1e3:.3f} mJ"
+                  if "true_J" in e else "")
         lines.append(f"  contact {event['index']}: tick {event['onset_tick']}, {release}, "
-                     f"peak {event['peak_torque_Nm'] * 1e3:.2f} mN m, depth {event['max_depth_rad'] * 1e3:.2f} mrad, "
-                     f"energy in {event['energy_in_J'] * 1e3:.3f} / out {event['energy_out_J'] * 1e3:.3f} mJ")
+                     f"peak {event['peak_torque_Nm'] * 1e3:.2f} mN m, depth {event['max_depth_rad'] * 1e3:.2f} mrad"
+                     f"{energy}")
     energy = f"energy          observed {e['observed_J'] * 1e3:.3f} mJ (min {e['observed_min_J'] * 1e3:.3f})"
     if "true_J" in e:
         energy += f", true {e['true_J'] * 1e3:.3f} mJ (min {e['true_min_J'] * 1e3:.3f})"
