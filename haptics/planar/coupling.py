@@ -96,16 +96,18 @@ class VirtualCoupling:
 
     def reset(self, x_m: float, y_m: float) -> None:
         """The world rebuilt, its proxy at rest at ``(x_m, y_m)``."""
-        self.world.reset(x_m, y_m)
-        self._undamp = self.world.undamping_Ns_m(self._h)
+        world = self.world
+        world.reset(x_m, y_m)
+        # the new space's proxy and step, fetched once per world
+        self._proxy, self._step = world.proxy, world.space.step
+        self._undamp = world.undamping_Ns_m(self._h)
         self.fx = self.fy = 0.0
-        self.proxy_x, self.proxy_y = self.world.proxy.position
+        self.proxy_x, self.proxy_y = world.proxy.position
         self.touching = 0
 
     def render(self, x: float, y: float, vx: float, vy: float) -> None:
         """Step the world over one tick with the end effector at ``(x, y)`` moving at ``(vx, vy)``."""
-        world = self.world
-        proxy, step = world.proxy, world.space.step
+        proxy, step = self._proxy, self._step
         k, b, h, undamp = self._k, self._b, self._h, self._undamp
         px, py = self.proxy_x, self.proxy_y
         sum_x = sum_y = 0.0
@@ -124,4 +126,4 @@ class VirtualCoupling:
         self.fx = -sum_x * inv_n
         self.fy = -sum_y * inv_n
         self.proxy_x, self.proxy_y = px, py
-        self.touching = world.touching
+        self.touching = self.world.touching

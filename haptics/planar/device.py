@@ -223,8 +223,12 @@ class PlanarDevice(SimulatedDevice):
         self._qadr = [int(model.jnt_qposadr[model.joint(f"axis{j}").id]) for j in range(2)]
         self._dadr = [int(model.jnt_dofadr[model.joint(f"axis{j}").id]) for j in range(2)]
         self._actadr = [int(model.actuator_actadr[u]) for u in self._motor_u]
-        self._planar_hand = params.hand
-        self._hand_xy = [model.actuator("hand_x").id, model.actuator("hand_y").id] if params.hand else []
+        hand = params.hand
+        self._has_planar_hand = hand is not None
+        self._hand_x = model.actuator("hand_x").id if hand else -1
+        self._hand_y = model.actuator("hand_y").id if hand else -1
+        self._planar_k = hand.stiffness_N_m if hand else 0.0
+        self._planar_b = hand.damping_Ns_m if hand else 0.0
         self._intent = intent or PlanarStill(params.home_x_m, params.home_y_m)
         self.home_angles_rad = params.home_angles_rad
         self.kinematics = FiveBar(params.linkage)
@@ -232,13 +236,12 @@ class PlanarDevice(SimulatedDevice):
 
     def write(self, commands: list[float]) -> None:
         """Set the hand's pull for the coming tick, then apply ``commands`` over it."""
-        if self._hand_xy:
-            hand = self._planar_hand
+        if self._has_planar_hand:
             x, y, vx, vy, fx, fy = self._intent((self.tick + 0.5) * self.dt_s)
-            ctrl = self._ctrl
+            k, b, ctrl = self._planar_k, self._planar_b, self._ctrl
             # the actuator's bias adds -k p - b v: ctrl = k p_i + b v_i + F_i
-            ctrl[self._hand_xy[0]] = hand.stiffness_N_m * x + hand.damping_Ns_m * vx + fx
-            ctrl[self._hand_xy[1]] = hand.stiffness_N_m * y + hand.damping_Ns_m * vy + fy
+            ctrl[self._hand_x] = k * x + b * vx + fx
+            ctrl[self._hand_y] = k * y + b * vy + fy
         super().write(commands)
 
     def true_joint_angles(self) -> tuple[float, float]:
