@@ -1,34 +1,58 @@
-"""Levant's robust exact differentiator (the first-order sliding-mode, super-twisting form).
+"""Levant's robust exact differentiator (the first-order, super-twisting form), discretised implicitly.
 
-Levant, "Robust exact differentiation via sliding mode technique", Automatica 34(3), 1998.
-With ``f`` the encoder angle (counts times ``delta = 2 pi / counts_per_rev``) and ``C`` a bound
-on ``|f''|`` (the shaft's acceleration):
+Levant, "Robust exact differentiation via sliding mode technique", Automatica 34(3), 1998. With
+``f`` the encoder angle (counts times ``delta = 2 pi / counts_per_rev``) and ``C`` a bound on
+``|f''|`` (the shaft's acceleration):
 
-    z0' = u,   u = z1 - lambda |z0 - f|^(1/2) sign(z0 - f)
+    z0' = z1 - lambda |z0 - f|^(1/2) sign(z0 - f)
     z1' = -alpha sign(z0 - f)
 
-with ``alpha = 1.1 C`` and ``lambda = 1.5 sqrt(C)`` (the paper's choice for ``C``). The output is
-``z1``, the velocity estimate. For ``f`` exact, ``z1 = f'`` after a finite time; for ``f`` with
-noise of amplitude ``eps`` (here the encoder's quantisation and hold) the error is of order
-``sqrt(C eps)``, so a larger ``C`` follows faster accelerations and lets more noise through.
+with ``alpha = 1.1 C`` and ``lambda = 1.5 sqrt(C)`` (the paper's choice). The output is ``z1``, the
+velocity estimate.
 
-Choices made here:
+Discretisation: implicit (backward) Euler, one step of ``h = T`` per tick, the sign taken as the
+set-valued ``Sgn`` at the new instant (Acary and Brogliato, "Implicit Euler numerical scheme and
+chattering-free implementation of sliding mode systems", Systems & Control Letters 59, 2010; for
+the super-twisting form, Brogliato, Polyakov and Efimov, IEEE TAC 65(8), 2020; for differentiators,
+Mojallizadeh, Brogliato and Acary, Int. J. Robust Nonlinear Control 31, 2021). With
+``sigma = z0[k] - f[k]`` and ``s[k] in Sgn(sigma[k])``:
 
-* The differential equations are integrated by explicit Euler with ``substeps`` equal steps of
-  ``h = T / substeps`` per tick, ``f`` held at the tick's sample: the update at tick ``k`` runs
-  over the tick that ends at sample ``k`` with ``f = f[k]``, so the estimate it returns uses that
-  newest sample (holding ``f[k-1]`` would add a tick of delay). Euler's chattering of ``z1`` is
-  of order ``alpha h``; ``sign(0) = 0``. Within the tick the steps run on ``e = z0 - f`` and
-  ``h z1`` (the same Euler steps, fewer operations).
-* At the first sample ``z0 = f[0]``, ``z1 = 0`` and the output is 0.
+    z1[k] = z1[k-1] - T alpha s[k]
+    z0[k] = z0[k-1] + T z1[k] - T lambda |sigma[k]|^(1/2) s[k]
 
-Limitation of the hold: ``z1`` is read at the end of each tick, after the held angle has jumped
-by a tick's motion at its start, which is where the chattering cycle is at its low point: on a
-ramp the estimate sits a near-constant 0.8 rad/s (of order ``alpha T / 2``) below the speed at
-the default ``C``, and at 0.2 rev/s its rms error (0.74 rad/s) exceeds the finite
-difference's (0.59 rad/s). The error scales as ``sqrt(C eps)`` and beats the finite
-difference's ``delta / T`` only for ``C`` of order ``delta / T^2 = 1534 rad/s^2`` or less
-(``C = 500 rad/s^2``: 0.27 rad/s rms on that ramp).
+so that, with ``xi = z0[k-1] + T z1[k-1] - f[k]`` (where the explicit prediction lands),
+``sigma + (alpha T^2 + lambda T |sigma|^(1/2)) s = xi``, which has one solution:
+
+* ``|xi| <= alpha T^2`` (the sliding set): ``sigma = 0``, so ``z0[k] = f[k]`` and
+  ``z1[k] = (f[k] - z0[k-1]) / T``;
+* otherwise ``s = sign(xi)``, ``|sigma|^(1/2) = r`` the positive root of
+  ``r^2 + lambda T r = |xi| - alpha T^2``, ``z1[k] = z1[k-1] - alpha T s``, ``z0[k] = f[k] + s r^2``.
+
+No chattering: the explicit Euler steps of an earlier version jumped ``z1`` by ``alpha h`` every
+step and, with ``f`` held over the tick, settled below the speed (by 42 % to 56 % at 0.05-0.25 rev/s
+at ``C = 2000``); here ``z1`` moves only as ``f`` does. Its analytic cases (tested):
+
+* a constant: ``z1 = 0`` exactly;
+* a ramp: exact once converged (from rest ``z1`` climbs at ``alpha`` until it has caught the slope;
+  at once if the slope is below ``alpha T``);
+* a parabola with ``|f''| <= C``: its second difference ``f'' T^2`` is inside ``alpha T^2``, the
+  differentiator stays in the sliding set, and ``z1`` is the backward difference, which lags the
+  derivative by ``f'' T / 2 <= C T / 2``; beyond ``alpha`` it slews at ``alpha`` and falls behind.
+
+So on any sampled signal whose second difference stays within ``alpha T^2`` this differentiator *is*
+the finite difference, bit for bit (it works in counts: ``z0 = f`` is a whole count, the difference
+exact), and it departs from it only where the samples jump by more than the acceleration bound allows
+(it then limits the estimate's change to ``alpha T`` per tick). The encoder's quantisation makes
+second differences of a count or two on smooth motion, inside ``alpha T^2`` once ``C`` exceeds about
+``2 delta / (1.1 T^2)`` = 2.8e3 rad/s^2. That is Levant's accuracy limit showing: with noise ``eps``
+no differentiator does better than order ``sqrt(C eps)``, and at ``eps`` of a count and the ``C`` a
+haptic device needs, that is the one-tick difference's ``delta / T``. A smaller ``C`` smooths the
+quantisation but no longer bounds the motion (it slews on faster accelerations).
+
+Default ``C``: the bench device's acceleration bound under its current drive,
+``K I_max / J = 23.4 mN m/A x 3 A / 1.23e-6 kg m^2 = 5.7e4 rad/s^2`` (rotor and handle, no hand),
+rounded up to 6e4 rad/s^2. The velocity experiment's 2 V sinusoids reach about 5.6e3 rad/s^2.
+At the first sample ``z0 = f[0]``, ``z1 = 0`` and the output is 0.
 """
 
 from __future__ import annotations
@@ -50,21 +74,18 @@ class LevantParams:
     Attributes
     ----------
     accel_bound_rad_s2:
-        Bound C on the shaft's acceleration in rad/s^2 (> 0).
-    substeps:
-        Euler steps per tick (integer >= 1).
+        Bound C on the shaft's acceleration in rad/s^2 (> 0); the default is the bench device's,
+        ``K I_max / J`` rounded up (module docstring).
     """
 
-    accel_bound_rad_s2: float = 2000.0
-    substeps: int = 10
+    accel_bound_rad_s2: float = 6e4
 
     def __post_init__(self) -> None:
         checks.positive("accel_bound_rad_s2", self.accel_bound_rad_s2)
-        checks.integer_at_least("substeps", self.substeps, 1)
 
 
 class Levant(Estimator):
-    """``z1`` of Levant's differentiator driven by the encoder angle held over each tick."""
+    """``z1`` of Levant's differentiator, one implicit Euler step per tick on the encoder angle."""
 
     name = "levant"
     Params = LevantParams
@@ -72,46 +93,50 @@ class Levant(Estimator):
     def __init__(self, setup: EstimatorSetup, params: LevantParams | None = None) -> None:
         super().__init__(setup)
         self.params = params or LevantParams()
-        p = self.params
-        c = p.accel_bound_rad_s2
-        h = setup.dt_s / p.substeps
-        self._scale = setup.rad_per_count
-        self._h = h
-        # per Euler step, on the scaled speed v = h z1: lambda h and alpha h^2, with
-        # lambda = 1.5 sqrt(C), alpha = 1.1 C
-        self._lam_h = 1.5 * math.sqrt(c) * h
-        self._alpha_h2 = 1.1 * c * h * h
-        self._steps = range(p.substeps)
+        c = self.params.accel_bound_rad_s2
+        t = setup.dt_s
+        delta = setup.rad_per_count
+        self._scale = delta / t
+        # in counts and ticks (z0 in counts, v = T z1 / delta in counts per tick):
+        # a = alpha T^2 / delta, l = lambda T / sqrt(delta), alpha = 1.1 C, lambda = 1.5 sqrt(C)
+        self._a = 1.1 * c * t * t / delta
+        self._l = 1.5 * math.sqrt(c) * t / math.sqrt(delta)
+        self._l2 = self._l * self._l
         self.reset()
 
     def reset(self) -> None:
         self._z0 = 0.0
-        self._v = 0.0  # h z1
+        self._v = 0.0  # T z1 / delta
         self._started = False
 
     def update(self, sample: Sample) -> float:
-        f = self._scale * sample.counts
+        f = float(sample.counts)
         if not self._started:
             self._z0 = f
             self._v = 0.0
             self._started = True
             return 0.0
-        # f is held over the tick, so e = z0 - f moves as z0 does: e' = z0' = u
-        e = self._z0 - f
+        z0 = self._z0
         v = self._v
-        lam_h = self._lam_h
-        alpha_h2 = self._alpha_h2
-        sqrt = math.sqrt
-        for _ in self._steps:
-            # z0 += h (z1 - lambda |e|^(1/2) sign e);  z1 += -h alpha sign e
-            if e > 0.0:
-                e += v - lam_h * sqrt(e)
-                v -= alpha_h2
-            elif e < 0.0:
-                e += v + lam_h * sqrt(-e)
-                v += alpha_h2
+        # xi = z0[k-1] + T z1[k-1] - f[k]
+        xi = z0 + v - f
+        a = self._a
+        if -a <= xi <= a:
+            # sliding: sigma = 0, z0 = f, z1 = (f - z0[k-1]) / T
+            v = f - z0
+            self._z0 = f
+        else:
+            # r^2 + l r = |xi| - a, r = |sigma|^(1/2) >= 0 (the root without cancellation);
+            # z1 -= alpha T s, z0 = f + s r^2
+            if xi > 0.0:
+                d = xi - a
+                r = 2.0 * d / (self._l + math.sqrt(self._l2 + 4.0 * d))
+                v -= a
+                self._z0 = f + r * r
             else:
-                e += v
-        self._z0 = f + e
+                d = -xi - a
+                r = 2.0 * d / (self._l + math.sqrt(self._l2 + 4.0 * d))
+                v += a
+                self._z0 = f - r * r
         self._v = v
-        return v / self._h
+        return self._scale * v

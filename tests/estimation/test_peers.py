@@ -99,16 +99,23 @@ def test_quantised_slow_ramp_beats_the_finite_difference(setup, key):
     assert rms < rms_fd
 
 
-@pytest.mark.xfail(strict=True, reason="Levant at its default C = 2000 rad/s^2 errs by 0.74 rad/s rms at 0.2 rev/s "
-                                       "(error order sqrt(C delta) = 1.75 rad/s), the finite difference by 0.59")
-def test_levant_default_on_the_quantised_slow_ramp_beats_the_finite_difference(setup):
-    rms, rms_fd = _slow_ramp_rms(Levant(setup))
-    assert rms < rms_fd
+@pytest.mark.parametrize("c", [2000.0, None])
+def test_levant_on_the_quantised_slow_ramp_is_the_finite_difference(setup, c):
+    """At C = 2000 rad/s^2 (and the default) the quantised ramp's second differences (0 or 1 count)
+    stay inside alpha T^2 (1.43 counts at C = 2000): the implicit differentiator stays in its sliding
+    set, where z1 is the backward difference, so it neither loses to nor beats the finite difference:
+    it is the same number, bit for bit."""
+    counts, _ = slow_ramp()
+    params = None if c is None else LevantParams(accel_bound_rad_s2=c)
+    w = Levant(setup, params).estimate(block(counts))
+    np.testing.assert_array_equal(w, EncoderDifference(setup).estimate(block(counts)))
 
 
 def test_levant_with_a_small_acceleration_bound_beats_the_finite_difference(setup):
-    """Its error is of order sqrt(C eps): with C = 500 rad/s^2 < delta / T^2 = 1534 rad/s^2 it is
-    below the finite difference's quantisation error, delta / T."""
+    """With C = 500 rad/s^2 (alpha T^2 = 0.36 count) the quantisation's one-count second differences
+    are beyond the bound: the estimate moves by alpha T = 0.55 rad/s per tick instead of a count's
+    1.53 rad/s, and its error is below the finite difference's (measured 0.25 against 0.59 rad/s rms);
+    the price is a C that no longer bounds the device's acceleration."""
     rms, rms_fd = _slow_ramp_rms(Levant(setup, LevantParams(accel_bound_rad_s2=500.0)))
     assert rms < rms_fd
 
@@ -279,57 +286,104 @@ def test_foaw_bad_params_name_the_field(kwargs, key):
 # Levant
 
 
-def test_levant_converges_on_a_ramp_within_sqrt_c_eps(setup):
-    """10 counts per tick (15.3 rad/s). The held angle is the ramp delayed by T/2 plus a sawtooth of
-    amplitude eps = v T / 2, so once converged the error is of order sqrt(C eps) = 3.9 rad/s, well
-    below v; before that |z1| can grow no faster than alpha = 1.1 C."""
+@pytest.mark.parametrize("counts_per_tick", [10, -3])
+def test_levant_is_exact_on_a_ramp_once_converged(setup, counts_per_tick):
+    """From rest, z1 climbs by alpha T per tick (1.1 C T = 2.2 rad/s at C = 2000) until it has caught
+    the slope (15.3 rad/s at 10 counts per tick: not after 3 ticks); from then on the ramp's second
+    difference is 0 and the differentiator is exact, bit for bit, to the last tick."""
     c = 2000.0
-    v = 10 * SCALE
-    w = Levant(setup, LevantParams(accel_bound_rad_s2=c)).estimate(block(10 * np.arange(1000)))
-    bound = math.sqrt(c * v * DT / 2)
-    assert bound < v / 3
-    assert np.all(np.abs(w[50:] - v) <= bound)
+    v = counts_per_tick * SCALE
+    w = Levant(setup, LevantParams(accel_bound_rad_s2=c)).estimate(block(counts_per_tick * np.arange(1000) + 77))
+    assert np.all(w[50:] == v)
     k = np.arange(1000)
-    assert np.all(np.abs(w) <= 1.1 * c * k * DT * (1 + 1e-9))
-    assert w[3] < v - bound  # not converged after 3 ms: alpha 3T = 6.6 rad/s < v
+    assert np.all(np.abs(w) <= 1.1 * c * k * DT * (1 + 1e-12))
+    if abs(v) > 3 * 1.1 * c * DT:
+        assert abs(w[3]) < abs(v) - 1.0
 
 
-def levant_reference(counts, c: float, substeps: int) -> np.ndarray:
-    """The paper's equations for (z0, z1) by explicit Euler, f held at the newest sample over each tick."""
-    h = DT / substeps
+@pytest.mark.parametrize("c", [2000.0, 6e4])
+def test_levant_on_a_parabola_within_its_bound_lags_by_c_t_over_2(setup, c):
+    """counts k (k+1) / 2: f'' = delta / T^2 = 1534 rad/s^2 <= C, so the second difference (one count)
+    is inside alpha T^2 from the first tick on: the estimate is the backward difference, delta k / T,
+    and lags the derivative delta (k + 1/2) / T by f'' T / 2 = 0.767 rad/s <= C T / 2, at every tick."""
+    k = np.arange(1000)
+    w = Levant(setup, LevantParams(accel_bound_rad_s2=c)).estimate(block(k * (k + 1) // 2))
+    accel = DELTA / DT**2
+    np.testing.assert_array_equal(w, SCALE * k)
+    np.testing.assert_allclose(SCALE * (k[1:] + 0.5) - w[1:], accel * DT / 2, rtol=1e-9)
+    assert accel * DT / 2 <= c * DT / 2
+
+
+def test_levant_on_a_parabola_beyond_its_bound_slews_at_alpha(setup):
+    """Either side of the threshold: at C = 1000 rad/s^2, alpha = 1100 < f'' = 1534 rad/s^2. Every
+    tick's second difference (one count) is beyond alpha T^2 (0.72 count): the estimate rises by
+    exactly alpha T per tick, z1 = alpha k T (to rounding), and falls behind the derivative by
+    (f'' - alpha) k T + f'' T / 2 (434 rad/s after 1 s)."""
+    c = 1000.0
+    k = np.arange(1000)
+    w = Levant(setup, LevantParams(accel_bound_rad_s2=c)).estimate(block(k * (k + 1) // 2))
+    accel, alpha = DELTA / DT**2, 1.1 * c
+    np.testing.assert_allclose(w, alpha * DT * k, rtol=1e-12, atol=1e-12)
+    assert SCALE * (k[-1] + 0.5) - w[-1] == pytest.approx((accel - alpha) * k[-1] * DT + accel * DT / 2, rel=1e-9)
+    assert SCALE * (k[-1] + 0.5) - w[-1] > 400.0
+
+
+def levant_reference(counts, c: float) -> np.ndarray:
+    """The implicit Euler step solved numerically: sigma = z0[k] - f[k] is the root of
+    sigma + (alpha T^2 + lambda T |sigma|^(1/2)) sign(sigma) = xi (monotone in sigma) when |xi| > alpha T^2,
+    and 0 otherwise; then z1 -= T alpha s and z0 = f + sigma. In rad and seconds, by bisection."""
     lam, alpha = 1.5 * math.sqrt(c), 1.1 * c
     f = np.asarray(counts, dtype=float) * DELTA
     z0, z1 = f[0], 0.0
     out = [0.0]
     for fk in f[1:]:
-        for _ in range(substeps):
-            sign = np.sign(z0 - fk)
-            z0, z1 = z0 + h * (z1 - lam * math.sqrt(abs(z0 - fk)) * sign), z1 - h * alpha * sign
+        xi = z0 + DT * z1 - fk
+        if abs(xi) <= alpha * DT**2:
+            z1 = (fk - z0) / DT
+            z0 = fk
+        else:
+            s = math.copysign(1.0, xi)
+            lo, hi = 0.0, abs(xi)  # |sigma| in [0, |xi| - alpha T^2]
+            for _ in range(200):
+                mid = 0.5 * (lo + hi)
+                if mid + alpha * DT**2 + lam * DT * math.sqrt(mid) > abs(xi):
+                    hi = mid
+                else:
+                    lo = mid
+            z1 -= DT * alpha * s
+            z0 = fk + s * 0.5 * (lo + hi)
         out.append(z1)
     return np.array(out)
 
 
-@pytest.mark.parametrize(("c", "substeps"), [(2000.0, 10), (500.0, 3), (8000.0, 1)])
-def test_levant_is_the_euler_integration_of_its_equations(setup, noisy_block, c, substeps):
-    """Against the equations written directly; measured to agree to 1e-12 rad/s (the module steps
-    e = z0 - f instead of z0: rounding only; a sign(e) flipped by rounding would part them by
-    2 alpha h, far above the tolerance)."""
-    w = Levant(setup, LevantParams(accel_bound_rad_s2=c, substeps=substeps)).estimate(noisy_block)
-    np.testing.assert_allclose(w, levant_reference(noisy_block.counts, c, substeps), rtol=0, atol=1e-9)
+@pytest.mark.parametrize("c", [500.0, 2000.0, 6e4])
+def test_levant_is_the_implicit_euler_step_of_its_equations(setup, noisy_block, c):
+    """Against the implicit equations solved by bisection in rad and seconds, on the noisy sweep (out
+    of the sliding set on 64 % of its ticks at C = 500, 0.4 % at 2000, never at 6e4). They part by
+    rounding only (the module works in counts): measured at most 5e-12 rad/s; a wrong branch or root
+    would part them by alpha T, 0.55 rad/s or more."""
+    w = Levant(setup, LevantParams(accel_bound_rad_s2=c)).estimate(noisy_block)
+    np.testing.assert_allclose(w, levant_reference(noisy_block.counts, c), rtol=0, atol=1e-9)
 
 
-def test_levant_error_shrinks_with_the_acceleration_bound(setup):
-    """sqrt(C eps): a quarter of C, about half the error."""
-    counts = 10 * np.arange(1000)
-    errs = [np.max(np.abs(Levant(setup, LevantParams(accel_bound_rad_s2=c)).estimate(block(counts))[200:]
-                          - 10 * SCALE)) for c in (4000.0, 1000.0)]
-    assert errs[1] < 0.75 * errs[0]
+def test_levant_rejects_a_jump_beyond_its_bound(setup):
+    """A one-tick encoder glitch of 200 counts (0.31 rad) is far beyond what C = 6e4 rad/s^2 allows
+    in a tick (alpha T^2 = 42 counts): the finite difference jumps by 300 rad/s and back, the
+    differentiator's estimate by alpha T = 66 rad/s per tick at most."""
+    counts = np.full(200, 5000)
+    counts[100] += 200
+    w = Levant(setup).estimate(block(counts))
+    fd = EncoderDifference(setup).estimate(block(counts))
+    alpha = 1.1 * 6e4
+    assert np.max(np.abs(fd)) == pytest.approx(200 * SCALE)
+    assert np.max(np.abs(np.diff(w))) <= alpha * DT * (1 + 1e-12)
+    assert np.max(np.abs(w)) <= alpha * DT * (1 + 1e-12)
 
 
 @pytest.mark.parametrize(
     ("kwargs", "key"),
     [({"accel_bound_rad_s2": 0.0}, "accel_bound_rad_s2"), ({"accel_bound_rad_s2": math.inf}, "accel_bound_rad_s2"),
-     ({"substeps": 0}, "substeps"), ({"substeps": 2.0}, "substeps")],
+     ({"accel_bound_rad_s2": "fast"}, "accel_bound_rad_s2")],
 )
 def test_levant_bad_params_name_the_field(kwargs, key):
     with pytest.raises(ConfigError, match=rf"^{key} = "):
