@@ -91,7 +91,8 @@ class FiveBar:
     :meth:`solve` takes the joint angles of one tick and keeps the pose, its unit vectors and
     the damped reciprocal of ``det A`` as attributes (Python floats, nothing allocated); then
     :meth:`velocity` and :meth:`torques` map through the same pose. :meth:`forward`,
-    :meth:`inverse` and :meth:`jacobian` are the checked, allocating forms for set-up and tests.
+    :meth:`inverse` and :meth:`jacobian` are the checked, allocating forms for set-up and tests;
+    :meth:`positions` is the forward kinematics of whole arrays of poses.
 
     Parameters
     ----------
@@ -204,6 +205,23 @@ class FiveBar:
             # the left elbow turns anticlockwise from the line to P, the right one clockwise
             angles.append(math.atan2(ry, rx) + side * math.acos(cos_alpha))
         return angles[0], angles[1]
+
+    def positions(self, q1: NDArray[np.float64], q2: NDArray[np.float64]) -> tuple[NDArray[np.float64],
+                                                                                NDArray[np.float64]]:
+        """End-effector positions (m) at arrays of joint angles (rad): what :meth:`solve` gives
+        pose by pose (``x``, ``y``, clamped the same way where the links cannot close), for many
+        poses at once, for offline use."""
+        l1, l2 = self._l1, self._l2
+        x1 = -self._half_d + l1 * np.cos(q1)
+        y1 = l1 * np.sin(q1)
+        x2 = self._half_d + l1 * np.cos(q2)
+        y2 = l1 * np.sin(q2)
+        ex, ey = x2 - x1, y2 - y1
+        dist2 = ex * ex + ey * ey
+        h2 = l2 * l2 - 0.25 * dist2
+        closes = (h2 >= 0.0) & (dist2 != 0.0)
+        h_over_dist = np.sqrt(np.divide(h2, dist2, out=np.zeros_like(h2), where=closes))
+        return 0.5 * (x1 + x2) - h_over_dist * ey, 0.5 * (y1 + y2) + h_over_dist * ex
 
     def jacobian(self, q1: float, q2: float) -> NDArray[np.float64]:
         """The undamped Jacobian ``dP/dq`` (m/rad), 2x2, at ``q1``, ``q2``."""

@@ -28,6 +28,8 @@ show), and in the plane (``contacts_task``: the coupling force, N, and the stret
 
 As the rotary loop: no allocation beyond Python floats per tick, no numpy scalar maths, the
 garbage collector off while it runs, nothing raises, and the device is stopped on the way out.
+What needs no tick's result is not computed in one: the true end effector comes from the true
+joint angles' columns after the ticks (:meth:`~haptics.planar.kinematics.FiveBar.positions`).
 """
 
 from __future__ import annotations
@@ -48,7 +50,6 @@ from haptics.loop import LoopParams
 from haptics.pacing import Pacer, timing_summary
 from haptics.passivity import PassivityController, PassivityParams
 from haptics.planar.device import PlanarDevice
-from haptics.planar.kinematics import FiveBar
 from haptics.safety import Fault, SafetySupervisor
 
 __all__ = ["COLUMNS", "PlanarLoop", "PlanarResult", "Renderer"]
@@ -77,6 +78,7 @@ COLUMNS = ("t_s", "q0_rad", "q1_rad", "x_m", "y_m", "vx_m_s", "vy_m_s", "proxy_x
 #: Columns of the simulated truth.
 TRUTH_COLUMNS = ("true_q0_rad", "true_q1_rad", "true_speed0_rad_s", "true_speed1_rad_s", "true_x_m", "true_y_m",
                  "energy_true_J")
+_TRUE_POSITION = ("true_x_m", "true_y_m")
 
 
 def _r(x: float) -> float:
@@ -238,7 +240,9 @@ class PlanarLoop:
         for axis in self.estimators:
             for est in axis:
                 est.reset()
-        names = COLUMNS + TRUTH_COLUMNS
+        # every column filled tick by tick; the true end effector is computed from the true joint
+        # angles after the ticks, all at once
+        names = [name for name in COLUMNS + TRUTH_COLUMNS if name not in _TRUE_POSITION]
         cols = {name: [0.0] * n for name in names}
         counts_cols = ([0] * n, [0] * n)
         fault_col = [0] * n
@@ -265,7 +269,6 @@ class PlanarLoop:
         home0, home1 = device.home_angles_rad
         kin = device.kinematics
         solve, velocity, torques = kin.solve, kin.velocity, kin.torques
-        true_kin = FiveBar(dp.linkage)
         ws = dp.workspace
         x_min, x_max, y_min, y_max, k_ws = ws.x_min_m, ws.x_max_m, ws.y_min_m, ws.y_max_m, ws.stiffness_N_m
         render = renderer.render
@@ -275,7 +278,7 @@ class PlanarLoop:
         (t_c, q0_c, q1_c, x_c, y_c, vx_c, vy_c, px_c, py_c, fx_c, fy_c, ts0_c, ts1_c, tau0_c, tau1_c, cmd0_c, cmd1_c,
          a0_c, a1_c, e0_c, e1_c, ep_c, diss_c, depth_m_c, depth_rad_c, i0_c, i1_c, v0_c, v1_c, edge0_c, edge1_c) = (
             cols[name] for name in COLUMNS)
-        tq0_c, tq1_c, tw0_c, tw1_c, tx_c, ty_c, et_c = (cols[name] for name in TRUTH_COLUMNS)
+        tq0_c, tq1_c, tw0_c, tw1_c, et_c = (cols[name] for name in names[len(COLUMNS):])
         counts0_c, counts1_c = counts_cols
         true_angle, true_speed = device.true_motor_angle, device.true_motor_speed
         command = [0.0, 0.0]
@@ -313,8 +316,6 @@ class PlanarLoop:
                 tq0_c[k], tq1_c[k] = tq0, tq1
                 tw0_c[k] = true_speed[0] * inv_ratio
                 tw1_c[k] = true_speed[1] * inv_ratio
-                true_kin.solve(tq0, tq1)
-                tx_c[k], ty_c[k] = true_kin.x, true_kin.y
                 et_c[k] = e_true
                 fault = sf0.check_sample(s0)
                 fault1 = sf1.check_sample(s1)
@@ -422,9 +423,11 @@ class PlanarLoop:
                 gc.enable()
             contacts.finish(ticks)
             contacts_task.finish(ticks)
+        filled = {name: np.array(cols[name][:ticks]) for name in names}
+        filled.update(zip(_TRUE_POSITION, kin.positions(filled["true_q0_rad"], filled["true_q1_rad"]), strict=True))
         return PlanarResult(
             scene=self.name, params=self.params, ticks=ticks, dt_s=self.dt_s,
-            columns={name: np.array(cols[name][:ticks]) for name in names},
+            columns={name: filled[name] for name in COLUMNS + TRUTH_COLUMNS},
             counts=np.array([c[:ticks] for c in counts_cols], dtype=np.int64).T.reshape(ticks, 2),
             fault_code=np.array(fault_col[:ticks], dtype=np.int8),
             speeds={name: np.array([v[0][:ticks], v[1][:ticks]]).T.reshape(ticks, 2) / self._ratio

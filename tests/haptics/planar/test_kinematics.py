@@ -81,3 +81,21 @@ def test_bad_geometry_and_points_name_the_field():
         PantographParams(singular_det=1.5)
     with pytest.raises(ConfigError, match="position"):
         FiveBar().inverse(0.0, 0.3)
+
+
+def test_positions_of_arrays_are_solve_pose_by_pose():
+    # 6 cm between the motors: the elbows can be 0.2 m apart, beyond 2 l2, where the links cannot close
+    kin = FiveBar(PantographParams(motor_spacing_m=0.06))
+    rng = np.random.default_rng(7)
+    q = np.array([kin.inverse(x, y) for x, y in GRID])
+    # the grid's poses, poses round them, and one with the elbows 0.2 m apart
+    q1 = np.concatenate([q[:, 0], q[:, 0] + rng.uniform(-0.3, 0.3, q.shape[0]), [math.pi]])
+    q2 = np.concatenate([q[:, 1], q[:, 1] + rng.uniform(-0.3, 0.3, q.shape[0]), [0.0]])
+    x, y = kin.positions(q1, q2)
+    expected = []
+    for a, b in zip(q1, q2, strict=True):
+        kin.solve(float(a), float(b))
+        expected.append((kin.x, kin.y))
+    assert kin.unreachable  # the last pose is clamped
+    # the same arithmetic; numpy's cos and sin may differ from math's by an ulp: 1e-15 m
+    np.testing.assert_allclose(np.column_stack([x, y]), expected, rtol=0, atol=1e-15)
