@@ -448,6 +448,27 @@ def test_kalman_matches_a_matrix_kalman_filter(setup, noisy_block, cls, model, q
     np.testing.assert_allclose(w, kalman_reference(noisy_block.counts, *model(q)), rtol=1e-9, atol=1e-8)
 
 
+@pytest.mark.parametrize(("cls", "model", "q"), [(KalmanCV, _cv_model, 10.0), (KalmanCA, _ca_model, 1e5)])
+def test_kalman_gain_table_is_the_riccati_recursion(setup, cls, model, q):
+    """The precomputed gains are those of the per-tick covariance recursion in numpy matrices (in rad
+    and s: K1 in 1/s, K2 in 1/s^2), tick by tick (to 1e-9: the early ticks cancel P from 1e6 rad^2/s^2
+    to 1e-7), and the table ends on the Riccati fixed point, the steady gain (to 1e-10); its length,
+    57 and 135 ticks at the defaults, is a transient of well under the 0.1 s and 0.2 s these filters
+    take to narrow to their steady state."""
+    est = cls(setup)
+    f, qm, p0 = model(q)
+    r = DELTA**2 / 12
+    units = np.array([1.0, 1.0 / DT, 1.0 / DT**2])[: f.shape[0]]
+    p = p0.copy()
+    for gains in est.gain_table:
+        p = f @ p @ f.T + qm
+        k = p[:, 0] / (p[0, 0] + r)
+        p = p - np.outer(k, p[0])
+        np.testing.assert_allclose(np.array(gains) * units, k, rtol=1e-9)
+    np.testing.assert_allclose(np.array(est.gain_table[-1]) * units, steady_gain(f, qm), rtol=1e-10)
+    assert len(est.gain_table) < (100 if cls is KalmanCV else 200)
+
+
 @pytest.mark.parametrize("cls", [KalmanCV, KalmanCA])
 @pytest.mark.parametrize("counts_per_tick", [1, 3, -7])
 def test_kalman_settles_on_a_ramp(setup, cls, counts_per_tick):
