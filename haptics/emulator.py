@@ -26,7 +26,8 @@ board sends their sum, so a reading is ``offset + scale * code`` with ``scale = 
 link's codes are 16-bit: ``n (2^bits - 1) <= 65535``). Times are the plant's, ``tick * tick_s``,
 in microseconds: the board's clock is its tick.
 
-Injected link faults (:class:`Injected`, on a tick number counted from the last restart):
+Injected link faults (:class:`Injected`, on a tick number counted from the host's last restart;
+none before the first, so a host can connect first):
 ``corrupt`` flips a byte of that tick's frame (a CRC error at the host), ``drop`` does not send
 it, ``stall`` sends nothing and reads nothing for ``duration_s`` (the plant and the watchdog go
 on), ``unplug`` closes the pseudo-terminal for ``duration_s`` and then opens a new one (a pulled
@@ -72,7 +73,7 @@ class LinkInjection(enum.Enum):
 
 @dataclass(frozen=True, kw_only=True)
 class Injected:
-    """``kind`` on board tick ``tick`` (since the last restart), lasting ``duration_s`` (stall, unplug)."""
+    """``kind`` on board tick ``tick`` (since the host's last restart), lasting ``duration_s`` (stall, unplug)."""
 
     kind: LinkInjection
     tick: int
@@ -214,6 +215,7 @@ class BoardEmulator:
         self.port = ""
         self._command = [0.0] * axes
         self._restart()
+        self._armed = False  # injections wait for a host's first restart
         #: Counters, for the summary at the end.
         self.frames_sent = 0
         self.commands = 0
@@ -289,6 +291,7 @@ class BoardEmulator:
             _version, flags = p.HELLO.unpack(frame.payload)
             if flags & p.RESTART:
                 self._restart()
+                self._armed = True
             self._send(p.MessageType.INFO, self.tick, p.encode_info(self.info))
         elif kind == p.MessageType.PING:
             self._send(p.MessageType.PONG, self.tick, frame.payload)
@@ -381,6 +384,8 @@ class BoardEmulator:
                    corrupt=injection is LinkInjection.CORRUPT)
 
     def _injection(self, tick: int) -> LinkInjection | None:
+        if not self._armed:
+            return None
         for i, inj in enumerate(self.params.injections):
             if inj.tick == tick and i not in self._fired:
                 self._fired.add(i)

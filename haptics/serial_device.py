@@ -92,9 +92,9 @@ def _check_board(info: p.BoardInfo, config: DeviceConfig, port: str) -> None:
     if abs(info.period_us - tick_us) > 1e-6 * tick_us:
         raise ConfigError("simulation.tick_s", config.simulation.tick_s,
                           f"the board's frame period, {info.period_us} us")
-    if info.counts_per_rev[0] != config.encoder.counts_per_rev:
-        raise ConfigError("encoder.counts_per_rev", config.encoder.counts_per_rev,
-                          f"the board's {info.counts_per_rev[0]}")
+    for counts in info.counts_per_rev:
+        if counts != config.encoder.counts_per_rev:
+            raise ConfigError("encoder.counts_per_rev", config.encoder.counts_per_rev, f"the board's {counts}")
     drive = p.DRIVE_CURRENT if config.driver.drive_mode is DriveMode.CURRENT else p.DRIVE_DUTY
     if info.drive != drive:
         board = "current" if info.drive == p.DRIVE_CURRENT else "voltage"
@@ -192,13 +192,11 @@ class SerialDevice:
         self.close()
         self.link.disconnects += 1
 
-    def _send(self, kind: int, seq: int, payload: bytes) -> bool:
+    def _send(self, kind: int, seq: int, payload: bytes) -> None:
         try:
             self._ser.write(p.encode_frame(kind, seq, payload))
         except (serial.SerialException, OSError):
             self._lost()
-            return False
-        return True
 
     def _hello(self, restart: bool) -> None:
         self._parser.reset()
