@@ -12,7 +12,14 @@ and the device receives the opposite of its mean over the tick, ``F = -(1/n) sum
 impulse the proxy received, given back, so the coupling exchanges momentum between device and
 world exactly. The push on the proxy also carries the world's undamping term
 (:meth:`scenes.planar_worlds.PlanarWorld.undamping_Ns_m`), which cancels the space's damping on
-it and is not part of ``F_c``. Default: 2 substeps of 0.5 ms.
+it and is not part of ``F_c``.
+
+Substeps. They are the world's time step: pymunk's semi-implicit Euler and its contact impulses
+are first order in ``h``, so each doubling about halves the world's error; a puck pushed 2.5 cm
+and released ends 0.48 mm from where 32 substeps put it with 1 substep, 0.27 mm with 2, 0.12 mm
+with 4 (``test_the_worlds_error_falls_with_the_substeps_to_first_order``). Each substep costs
+about 8 us of the tick (a pymunk step and three queries of the proxy). Default: 2 substeps of
+0.5 ms, half the error of one for 8 us; the world side's stability does not bind (below).
 
 Per substep the coupling asks pymunk three things (the proxy's velocity, its force set, the
 step) and reads the proxy's position after the step, which is where the next substep, or the

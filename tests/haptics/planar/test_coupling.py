@@ -4,7 +4,9 @@ at the documented gains and beyond them, and the command line."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
+import math
 
 import numpy as np
 import pytest
@@ -17,7 +19,7 @@ from haptics.planar.device import PlanarDevice
 from haptics.planar.hand import PlanarStill
 from haptics.planar.loop import PlanarLoop
 from haptics.planar.scenario import planar_scenario
-from scenes.planar_worlds import StraightWall, WallLaw
+from scenes.planar_worlds import PuckParams, PuckWorld, StraightWall, WallLaw
 
 #: The loop as the comparison runs it: encoder velocity, no controller (nothing but the wall acts).
 QUIET = LoopParams(velocity="encoder", shadows=(), passivity=PassivityParams(enabled=False))
@@ -72,6 +74,33 @@ def test_the_default_coupling_is_stable_and_a_gain_beyond_the_bound_is_flagged()
     assert energy.min() < -0.01
     assert beyond.columns["energy_true_J"].min() < -0.01  # and it is true
     assert np.isfinite(beyond.columns["tau0_Nm"]).all() and np.isfinite(beyond.columns["tau1_Nm"]).all()
+
+
+def pushed_puck(substeps: int) -> tuple[float, float]:
+    """Where the puck is after the end effector pushes it 2.5 cm right and withdraws, 0.6 s."""
+    world = PuckWorld(puck=PuckParams(x_m=-0.015, y_m=0.09))
+    coupling = VirtualCoupling(world, CouplingParams(substeps=substeps), 1e-3)
+    coupling.reset(-0.038, 0.09)
+    for k in range(600):
+        t = k * 1e-3
+        # right at 0.1 m/s for 0.25 s, still, back at 0.1 m/s; weaving 2 mm up and down at 20 rad/s
+        x = -0.038 + 0.1 * min(t, 0.25) - 0.1 * min(max(0.0, t - 0.3), 0.25)
+        vx = 0.1 if t < 0.25 else (-0.1 if 0.3 <= t < 0.55 else 0.0)
+        coupling.render(x, 0.09 + 0.002 * math.sin(20 * t), vx, 0.04 * math.cos(20 * t))
+    return tuple(world.puck.position)
+
+
+def test_the_worlds_error_falls_with_the_substeps_to_first_order():
+    """The substeps are the world's time step: pymunk's semi-implicit Euler and its contact
+    impulses are first order in h, so each doubling about halves the puck's error against 32
+    substeps (0.48, 0.27, 0.12, 0.05 mm for 1, 2, 4, 8; the default's 2 keep it under 0.3 mm)."""
+    ref = pushed_puck(32)
+    errors = [math.dist(pushed_puck(n), ref) for n in (1, 2, 4, 8)]
+    assert errors[0] > 1e-4  # a real error to halve: a tenth of a millimetre or more at one substep
+    for coarse, fine in itertools.pairwise(errors):
+        # first order: the ratio is 1/2 but for the contacts' and the reference's own error
+        assert 0.3 < fine / coarse < 0.7
+    assert errors[1] < 3e-4
 
 
 def test_haptics_run_planar_wall_from_the_command_line(capsys):
