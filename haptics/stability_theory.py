@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from estimation import checks
+from estimation.errors import ConfigError
 
 __all__ = [
     "closed_loop_matrix",
@@ -44,6 +45,7 @@ __all__ = [
     "gil_bound",
     "imposed_motion_power",
     "max_stable_stiffness",
+    "max_stiffness_at_rate",
     "passivity_margin",
     "spectral_radius",
     "tightest_frequency",
@@ -125,6 +127,36 @@ def max_stable_stiffness(damping_Nms_rad: float, *, inertia_kgm2: float, physica
     while hi - lo > rtol * hi:
         mid = 0.5 * (lo + hi)
         if stable(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def max_stiffness_at_rate(damping_Nms_rad: float, growth_per_s: float, *, inertia_kgm2: float,
+                          physical_damping_Nms_rad: float, period_s: float, rtol: float = 1e-9) -> float:
+    """Largest K (N m/rad) below the stability bound whose slowest mode decays at least at
+    ``-growth_per_s`` (1/s, negative): the spectral radius is ``exp(growth_per_s T)`` there.
+
+    Just below the bound the radius rises with K to 1; this is the K where it crosses the
+    radius of a decay rate, found by bisection between the bound and a K below it (halved from
+    the bound until its radius is smaller). 0 when no K below the bound decays that fast.
+    """
+    checks.finite("growth_per_s", growth_per_s)
+    if not growth_per_s < 0.0:
+        raise ConfigError("growth_per_s", growth_per_s, "a decay rate < 0, 1/s")
+    args = {"inertia_kgm2": inertia_kgm2, "physical_damping_Nms_rad": physical_damping_Nms_rad,
+            "period_s": period_s}
+    radius = math.exp(growth_per_s * period_s)
+    hi = max_stable_stiffness(damping_Nms_rad, rtol=rtol, **args)
+    lo = 0.5 * hi
+    while lo > 1e-9 * hi and spectral_radius(lo, damping_Nms_rad, **args) >= radius:
+        lo *= 0.5
+    if not lo > 1e-9 * hi:
+        return 0.0
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        if spectral_radius(mid, damping_Nms_rad, **args) < radius:
             lo = mid
         else:
             hi = mid

@@ -22,9 +22,18 @@ after its first contact (a bounce), a fault or torque saturation occurs, or the 
 is above the level ``level_counts`` encoder counts rms (the quantisation level) and does not
 decay faster than ``min_growth_per_s`` (default -0.5/s: not e-fold in 2 s): sustained energy
 growth or a limit cycle above the quantisation level. Otherwise it is stable (quiet, or
-decaying). A point is stable when both probes are. Because the windows are fixed fractions of
-the run, the growth rate of a linear oscillation does not depend on the run's length, nor does
-the verdict (a test checks it).
+decaying). Because the windows are fixed fractions of the run, the growth rate of a linear
+oscillation does not depend on the run's length, nor does the verdict (a test checks it).
+
+Noise-driven motion (:func:`run_point`). A stable wall whose damping acts on a noisy speed
+estimate is pushed about by ``B`` times the noise, a random torque: its handle's rms grows as
+``sqrt(B / K)`` and on soft, damped walls exceeds the level with no growth at all (``sigma``
+of a stationary motion scatters about zero), which the criterion above cannot tell from a limit
+cycle. So a probe found unstable by a growing or sustained oscillation is run again, with the
+same seed, on the device with noiseless current and voltage sensors (:func:`noiseless`); if
+that run is stable, the motion was the noise's forced response, not the loop's own, and the
+probe's verdict is **noisy** (reason ``noise-driven``): the loop is stable, the wall buzzes.
+A point is unstable if a probe is, else noisy if a probe is, else stable.
 
 Seeds: each probe of each point draws its sensor noise from
 ``SeedSequence([seed, i_source, i_K, i_B, i_probe])``, so a serial run, a process pool or a
@@ -34,6 +43,8 @@ Dask cluster give identical results.
 from __future__ import annotations
 
 import dataclasses
+import enum
+import functools
 import math
 from dataclasses import dataclass
 
@@ -52,11 +63,22 @@ from haptics.scenarios import Scenario
 from haptics.sensors import AnalogSensorParams, EncoderParams
 from scenes import Wall, WallParams
 
-__all__ = ["PROBES", "PointResult", "PointTask", "ProbeParams", "ProbeVerdict", "classify", "ideal_device",
-           "probe_seed", "run_point", "run_probe"]
+__all__ = ["PROBES", "PointResult", "PointTask", "ProbeParams", "ProbeVerdict", "Verdict", "classify", "ideal_device",
+           "idealise", "noiseless", "probe_seed", "run_point", "run_probe"]
 
 #: The probes every point runs, in order.
 PROBES = ("press", "release")
+
+#: Reasons of an unstable probe that the sensors' noise alone can produce (a stationary motion above the level).
+_NOISE_REASONS = ("growing", "sustained oscillation")
+
+
+class Verdict(enum.Enum):
+    """A probe's or a point's class."""
+
+    STABLE = "stable"  # quiet or decaying
+    NOISY = "noisy"  # stable loop, motion above the level driven by the sensors' noise
+    UNSTABLE = "unstable"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -109,10 +131,14 @@ class ProbeParams:
 
 @dataclass(frozen=True)
 class ProbeVerdict:
-    """One probe's measurements and verdict."""
+    """One probe's measurements and verdict.
+
+    ``amplitude_late_noiseless_rad`` is the late rms of the same probe with noiseless sensors,
+    where it was run (module docstring), else ``None``.
+    """
 
     probe: str
-    stable: bool
+    verdict: Verdict
     reason: str
     amplitude_early_rad: float
     amplitude_late_rad: float
@@ -120,6 +146,12 @@ class ProbeVerdict:
     contacts: int
     fault_ticks: int
     saturated_ticks: int
+    amplitude_late_noiseless_rad: float | None = None
+
+    @property
+    def stable(self) -> bool:
+        """The loop is stable: the verdict is stable or noisy."""
+        return self.verdict is not Verdict.UNSTABLE
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -139,20 +171,25 @@ class PointTask:
 
 @dataclass(frozen=True)
 class PointResult:
-    """A point's verdict: stable when every probe is."""
+    """A point's verdict: unstable if a probe is, else noisy if a probe is, else stable."""
 
     source: str
     stiffness_Nm_rad: float
     damping_Nms_rad: float
     index: tuple[int, int, int]
-    stable: bool
+    verdict: Verdict
     probes: tuple[ProbeVerdict, ...]
 
     @property
+    def stable(self) -> bool:
+        """The loop is stable: the verdict is stable or noisy."""
+        return self.verdict is not Verdict.UNSTABLE
+
+    @property
     def reason(self) -> str:
-        """The first unstable probe's reason (``probe: reason``), or ``stable``."""
+        """The first probe's reason (``probe: reason``) that sets the verdict, or ``stable``."""
         for v in self.probes:
-            if not v.stable:
+            if v.verdict is self.verdict and v.verdict is not Verdict.STABLE:
                 return f"{v.probe}: {v.reason}"
         return "stable"
 
@@ -162,25 +199,46 @@ def probe_seed(seed: int, index: tuple[int, int, int], probe_index: int) -> int:
     return int(np.random.SeedSequence([seed, *index, probe_index]).generate_state(1, np.uint64)[0])
 
 
-def ideal_device(physical_damping_Nms_rad: float, tick_s: float = 1e-3) -> DeviceConfig:
-    """The device of the sampled-data theory: the handle alone, inertia and viscous damping ``b``.
+def idealise(config: DeviceConfig) -> DeviceConfig:
+    """``config`` with what the sampled-data theory's ZOH plant lacks removed.
 
-    What the default device has and the theory's ZOH plant lacks is removed: the motor's
-    inductance (the torque follows the current command at once, a pure torque drive), Coulomb
-    friction, sensor quantisation and noise (an encoder of 2^40 counts/rev, ideal analog
-    channels); the plant is integrated by RK4 (the default first-order integrator moves the
-    handle ``1 + 1/substeps`` times too far under a held torque, which shifts the bound by 10 %).
+    The motor's inductance (the torque follows the current command at once, a pure torque
+    drive), Coulomb friction (motor and handle), sensor quantisation and noise (an encoder of
+    2^40 counts/rev, ideal analog channels); the plant is integrated by RK4 (the default
+    first-order integrator moves the handle ``1 + 1/substeps`` times too far under a held
+    torque, which shifts the bound by 10 %). Inertia and viscous damping are kept.
     """
-    checks.non_negative("physical_damping_Nms_rad", physical_damping_Nms_rad)
-    checks.positive("tick_s", tick_s)
-    return DeviceConfig(
-        motor=DCMotorParams(inductance_H=0.0, viscous_friction_Nms=0.0, coulomb_friction_Nm=0.0),
-        mechanism=MechanismParams(handle_viscous_friction_Nms=physical_damping_Nms_rad),
+    return dataclasses.replace(
+        config,
+        motor=dataclasses.replace(config.motor, inductance_H=0.0, coulomb_friction_Nm=0.0),
+        mechanism=dataclasses.replace(config.mechanism, handle_coulomb_friction_Nm=0.0),
         encoder=EncoderParams(counts_per_rev=2**40),
         current_sensor=AnalogSensorParams.ideal(),
         voltage_sensor=AnalogSensorParams.ideal(),
-        simulation=SimulationParams(tick_s=tick_s, physics_step_s=tick_s / 10, integrator="RK4"),
+        simulation=dataclasses.replace(config.simulation, integrator="RK4"),
     )
+
+
+def ideal_device(physical_damping_Nms_rad: float, tick_s: float = 1e-3) -> DeviceConfig:
+    """The device of the sampled-data theory: the handle alone, inertia and viscous damping ``b``.
+
+    The default device with its viscous damping all at the handle (``b``, N m s/rad), ten
+    physics steps per tick of ``tick_s``, :func:`idealise`-d.
+    """
+    checks.non_negative("physical_damping_Nms_rad", physical_damping_Nms_rad)
+    checks.positive("tick_s", tick_s)
+    return idealise(DeviceConfig(
+        motor=DCMotorParams(viscous_friction_Nms=0.0),
+        mechanism=MechanismParams(handle_viscous_friction_Nms=physical_damping_Nms_rad),
+        simulation=SimulationParams(tick_s=tick_s, physics_step_s=tick_s / 10),
+    ))
+
+
+def noiseless(config: DeviceConfig) -> DeviceConfig:
+    """``config`` with no noise on its current and voltage sensors (everything else kept: the
+    ADCs, bandwidths and the encoder's quantisation)."""
+    return dataclasses.replace(config, current_sensor=dataclasses.replace(config.current_sensor, noise_rms=0.0),
+                               voltage_sensor=dataclasses.replace(config.voltage_sensor, noise_rms=0.0))
 
 
 def _probe_setup(name: str, config: DeviceConfig, probe: ProbeParams) -> tuple[DeviceConfig, Intent, WallParams]:
@@ -208,7 +266,8 @@ def run_probe(name: str, *, source: str, stiffness_Nm_rad: float, damping_Nms_ra
 
 
 def classify(result: RunResult, probe: ProbeParams, name: str, rad_per_count: float) -> ProbeVerdict:
-    """The verdict of the module docstring's criterion on one probe's run.
+    """The verdict of the module docstring's criterion on one probe's run: stable or unstable
+    (telling noise-driven motion apart takes a second run: :func:`run_point`).
 
     ``rad_per_count`` is one encoder count at the handle (the level's unit).
     """
@@ -235,22 +294,35 @@ def classify(result: RunResult, probe: ProbeParams, name: str, rad_per_count: fl
         reason = "growing" if growth > 0.0 else "sustained oscillation"
     else:
         reason = "quiet" if a_late <= level else "decaying"
-    return ProbeVerdict(probe=name, stable=reason in ("quiet", "decaying"), reason=reason,
+    verdict = Verdict.STABLE if reason in ("quiet", "decaying") else Verdict.UNSTABLE
+    return ProbeVerdict(probe=name, verdict=verdict, reason=reason,
                         amplitude_early_rad=a_early, amplitude_late_rad=a_late, growth_per_s=growth,
                         contacts=contacts, fault_ticks=fault_ticks, saturated_ticks=result.saturated_ticks)
 
 
 def run_point(task: PointTask) -> PointResult:
-    """Run both probes of one point and classify them (the unit of work of a sweep)."""
+    """Run both probes of one point and classify them (the unit of work of a sweep).
+
+    A probe unstable by a growing or sustained oscillation on a device with noisy sensors is run
+    again on the :func:`noiseless` device; stable there, it is noisy (module docstring).
+    """
     cfg = task.config
     rad_per_count = 2.0 * math.pi / cfg.encoder.counts_per_rev / cfg.mechanism.transmission_ratio
+    has_noise = cfg.current_sensor.noise_rms > 0.0 or cfg.voltage_sensor.noise_rms > 0.0
     verdicts = []
     for i, name in enumerate(PROBES):
-        result = run_probe(name, source=task.source, stiffness_Nm_rad=task.stiffness_Nm_rad,
-                           damping_Nms_rad=task.damping_Nms_rad, config=cfg, probe=task.probe,
-                           passivity=task.passivity, seed=probe_seed(task.seed, task.index, i),
-                           observer_velocity=task.observer_velocity)
-        verdicts.append(classify(result, task.probe, name, rad_per_count))
+        run = functools.partial(run_probe, name, source=task.source, stiffness_Nm_rad=task.stiffness_Nm_rad,
+                                  damping_Nms_rad=task.damping_Nms_rad, probe=task.probe, passivity=task.passivity,
+                                  seed=probe_seed(task.seed, task.index, i), observer_velocity=task.observer_velocity)
+        verdict = classify(run(config=cfg), task.probe, name, rad_per_count)
+        if has_noise and verdict.reason in _NOISE_REASONS:
+            twin = classify(run(config=noiseless(cfg)), task.probe, name, rad_per_count)
+            verdict = dataclasses.replace(verdict, amplitude_late_noiseless_rad=twin.amplitude_late_rad)
+            if twin.stable:
+                verdict = dataclasses.replace(verdict, verdict=Verdict.NOISY, reason="noise-driven")
+        verdicts.append(verdict)
+    kinds = {v.verdict for v in verdicts}
+    point = next(k for k in (Verdict.UNSTABLE, Verdict.NOISY, Verdict.STABLE) if k in kinds)
     return PointResult(source=task.source, stiffness_Nm_rad=task.stiffness_Nm_rad,
-                       damping_Nms_rad=task.damping_Nms_rad, index=task.index,
-                       stable=all(v.stable for v in verdicts), probes=tuple(verdicts))
+                       damping_Nms_rad=task.damping_Nms_rad, index=task.index, verdict=point,
+                       probes=tuple(verdicts))

@@ -4,12 +4,15 @@ The grid is ``K`` log-spaced from ``k_low`` to ``k_high`` (N m/rad) and ``B`` li
 ``b_low`` to ``b_high`` (N m s/rad, negative values allowed); every point is
 :func:`haptics.zwidth.run_point` (two probes, classified stable or unstable).
 
-What a map reports, per velocity source:
+What a map reports, per velocity source (a noisy point, :class:`haptics.zwidth.Verdict`, is a
+stable loop whose handle the sensors' noise moves above the quantisation level: it counts as
+stable, and is reported apart):
 
 * the **boundary**: for each B, the largest K of the grid below which every grid K is stable
   (``None`` where even the lowest K is unstable);
 * the **area** of its stable region in the plane of ``log10 K`` and ``B``: the stable points,
-  each standing for its grid cell of ``dlog10K x dB``, in decades x mN m s/rad;
+  each standing for its grid cell of ``dlog10K x dB``, in decades x mN m s/rad; and the part of
+  it that is noisy;
 * between two sources, the area stable for one and not the other, both ways.
 """
 
@@ -29,9 +32,9 @@ from estimation import estimator_names
 from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.sweep import Progress, run_tasks
-from haptics.zwidth import PROBES, PointResult, PointTask, ProbeParams, run_point
+from haptics.zwidth import PROBES, PointResult, PointTask, ProbeParams, Verdict, run_point
 
-__all__ = ["Grid", "ZWidthMap", "parse_grid", "sweep"]
+__all__ = ["Grid", "ZWidthMap", "check_sweep", "grid_tasks", "parse_grid", "sweep"]
 
 _GRID_FORM = "K_LOW:K_HIGH:N_K,B_LOW:B_HIGH:N_B (N m/rad, N m s/rad; 0 < K_LOW < K_HIGH, B_LOW < B_HIGH, N >= 2)"
 
@@ -109,14 +112,21 @@ class ZWidthMap:
     points: list[PointResult]
     elapsed_s: float
 
-    def stable(self, source: str) -> NDArray[np.bool_]:
-        """Verdicts of ``source`` as an array ``[i_K, i_B]``."""
-        i = self.sources.index(source)
+    def verdicts(self, source: str, verdict: Verdict) -> NDArray[np.bool_]:
+        """Where ``source``'s points have ``verdict``, as an array ``[i_K, i_B]``."""
         out = np.zeros((self.grid.n_k, self.grid.n_b), dtype=bool)
         for p in self.points:
-            if p.index[0] == i:
-                out[p.index[1], p.index[2]] = p.stable
+            if p.source == source:
+                out[p.index[1], p.index[2]] = p.verdict is verdict
         return out
+
+    def stable(self, source: str) -> NDArray[np.bool_]:
+        """Where ``source``'s loop is stable (verdict stable or noisy), ``[i_K, i_B]``."""
+        return ~self.verdicts(source, Verdict.UNSTABLE)
+
+    def noisy_area(self, source: str) -> float:
+        """The noisy part of the stable area, decades x mN m s/rad."""
+        return float(self.verdicts(source, Verdict.NOISY).sum()) * self.grid.cell_area
 
     def boundary(self, source: str) -> list[float | None]:
         """Per B, the largest grid K below which every grid K is stable (``None``: not even the lowest)."""
@@ -155,25 +165,37 @@ class ZWidthMap:
             "points": len(self.points),
             "elapsed_s": round(self.elapsed_s, 3),
             "sources": {s: {"stable_points": int(self.stable(s).sum()),
+                            "noisy_points": int(self.verdicts(s, Verdict.NOISY).sum()),
                             "area_decade_mNms_rad": round(self.area(s), 6),
+                            "noisy_area_decade_mNms_rad": round(self.noisy_area(s), 6),
                             "boundary_Nm_rad": self.boundary(s)} for s in self.sources},
             "area_between": pairs,
         }
 
-    def write_csv(self, path: Path) -> None:
-        """Every point, one row: coordinates, verdict and each probe's measurements."""
+    def rows(self) -> tuple[list[str], list[list[Any]]]:
+        """The CSV's header and rows: every point's coordinates, verdict and probes' measurements."""
         probe_cols = [f"{p}_{c}" for p in PROBES for c in ("reason", "amplitude_early_rad", "amplitude_late_rad",
-                                                            "growth_per_s", "contacts")]
+                                                            "growth_per_s", "contacts",
+                                                            "amplitude_late_noiseless_rad")]
+        header = ["source", "i_K", "i_B", "K_Nm_rad", "B_Nms_rad", "stable", "verdict", "reason", *probe_cols]
+        rows = []
+        for p in self.points:
+            row: list[Any] = [p.source, p.index[1], p.index[2], repr(p.stiffness_Nm_rad), repr(p.damping_Nms_rad),
+                              int(p.stable), p.verdict.value, p.reason]
+            for v in p.probes:
+                noiseless = "" if v.amplitude_late_noiseless_rad is None else repr(v.amplitude_late_noiseless_rad)
+                row += [v.reason, repr(v.amplitude_early_rad), repr(v.amplitude_late_rad), repr(v.growth_per_s),
+                        v.contacts, noiseless]
+            rows.append(row)
+        return header, rows
+
+    def write_csv(self, path: Path) -> None:
+        """:meth:`rows` as a CSV file."""
+        header, rows = self.rows()
         with path.open("w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(["source", "i_K", "i_B", "K_Nm_rad", "B_Nms_rad", "stable", "reason", *probe_cols])
-            for p in self.points:
-                row: list[Any] = [p.source, p.index[1], p.index[2], repr(p.stiffness_Nm_rad),
-                                  repr(p.damping_Nms_rad), int(p.stable), p.reason]
-                for v in p.probes:
-                    row += [v.reason, repr(v.amplitude_early_rad), repr(v.amplitude_late_rad),
-                            repr(v.growth_per_s), v.contacts]
-                w.writerow(row)
+            w.writerow(header)
+            w.writerows(rows)
 
     def table(self) -> str:
         """The boundaries (rows: B) and the areas, as text."""
@@ -185,15 +207,36 @@ class ZWidthMap:
         widths = [max(len(r[c]) for r in [header, *rows]) for c in range(len(header))]
         lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in [header, *rows]]
         lines.append("stable area (decades x mN m s/rad), of the grid's "
-                     f"{self.grid.cell_area * self.grid.n_k * self.grid.n_b:.3f}:")
+                     f"{self.grid.cell_area * self.grid.n_k * self.grid.n_b:.3f}, and its noisy part:")
         for s in self.sources:
             lines.append(f"  {s:<18} {self.area(s):7.3f}  ({int(self.stable(s).sum())} of "
-                         f"{self.grid.n_k * self.grid.n_b} points)")
+                         f"{self.grid.n_k * self.grid.n_b} points), noisy {self.noisy_area(s):.3f} "
+                         f"({int(self.verdicts(s, Verdict.NOISY).sum())} points)")
         for i, a in enumerate(self.sources):
             for b in self.sources[i + 1:]:
                 only_a, only_b = self.area_between(a, b)
                 lines.append(f"  between {a} and {b}: {only_a:.3f} stable only with {a}, {only_b:.3f} only with {b}")
         return "\n".join(lines)
+
+
+def check_sweep(sources: tuple[str, ...], seed: int) -> None:
+    """Raise :class:`ConfigError` for a source that is not a registered estimator (``velocity``)
+    or a seed that is not an integer >= 0."""
+    names = estimator_names()
+    for s in sources:
+        if s not in names:
+            raise ConfigError("velocity", s, f"one of {', '.join(names)}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError("seed", seed, "an integer >= 0")
+
+
+def grid_tasks(source: str, grid: Grid, config: DeviceConfig, *, i_source: int, probe: ProbeParams,
+               passivity: bool, seed: int) -> list[PointTask]:
+    """The points of ``grid`` for one source on one device, in the order (K, B), indexed
+    ``(i_source, i_K, i_B)`` (the index seeds each point's noise)."""
+    return [PointTask(source=source, stiffness_Nm_rad=float(k), damping_Nms_rad=float(b), index=(i_source, ik, ib),
+                      seed=seed, config=config, probe=probe, passivity=passivity)
+            for ik, k in enumerate(grid.stiffness()) for ib, b in enumerate(grid.damping())]
 
 
 def sweep(sources: tuple[str, ...], grid: Grid, config: DeviceConfig, *, probe: ProbeParams | None = None,
@@ -206,17 +249,10 @@ def sweep(sources: tuple[str, ...], grid: Grid, config: DeviceConfig, *, probe: 
     ConfigError
         For an unknown source, a bad seed, worker count or scheduler.
     """
-    names = estimator_names()
-    for s in sources:
-        if s not in names:
-            raise ConfigError("velocity", s, f"one of {', '.join(names)}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError("seed", seed, "an integer >= 0")
+    check_sweep(sources, seed)
     probe = probe or ProbeParams()
-    tasks = [PointTask(source=s, stiffness_Nm_rad=float(k), damping_Nms_rad=float(b), index=(i, ik, ib), seed=seed,
-                       config=config, probe=probe, passivity=passivity)
-             for i, s in enumerate(sources) for ik, k in enumerate(grid.stiffness())
-             for ib, b in enumerate(grid.damping())]
+    tasks = [t for i, s in enumerate(sources)
+             for t in grid_tasks(s, grid, config, i_source=i, probe=probe, passivity=passivity, seed=seed)]
     bar = Progress(len(tasks), "zwidth") if progress else None
     start = time.perf_counter()
     points = run_tasks(run_point, tasks, workers=workers, scheduler=scheduler, progress=bar)
