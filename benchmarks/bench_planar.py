@@ -19,8 +19,8 @@ per variant, before the timed trials, one run records ``dev.data.ctrl`` after ev
 (``record_ctrl`` of ``bench_loop.py``) and the proxy's force before every pymunk step; the
 MuJoCo floor is a fresh ``MjData`` replaying the ctrl vectors (``mj_step(nstep=substeps)`` per
 tick) and the world floor a fresh world of the scenario (``build()``), reset at the home
-position, replaying the proxy forces (``proxy.force = f; space.step(h)``, ``substeps`` per tick,
-the accesses the coupling makes). A loop's floor is both; the device's the MuJoCo one, the
+position, replaying the proxy forces (``pymunk.Body.force.fset(proxy, f); space.step(h)``,
+``substeps`` per tick: the force set as the coupling sets it). A loop's floor is both; the device's the MuJoCo one, the
 coupling's the world one. Each replay's end state is checked against its recorded run's
 (``floor_matches``: the same work, to the last bit), and the device's and the coupling's
 replays against the loop's (``replay_matches``).
@@ -57,6 +57,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+import pymunk
 from _common import environment, format_table, gc_paused, iqr
 from bench_loop import record_ctrl, time_floor
 
@@ -132,12 +133,12 @@ def world_floor(name: str, loop: PlanarLoop, forces: list[tuple[float, float]]) 
     world = scenario(name).build()
     dp = loop.device.params
     world.reset(dp.home_x_m, dp.home_y_m)
-    proxy, step = world.proxy, world.space.step
+    proxy, step, set_force = world.proxy, world.space.step, pymunk.Body.force.fset
     h = loop.dt_s / loop.substeps
     with gc_paused():
         t0 = time.perf_counter_ns()
         for f in forces:
-            proxy.force = f
+            set_force(proxy, f)
             step(h)
         t1 = time.perf_counter_ns()
     return t1 - t0, world

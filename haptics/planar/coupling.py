@@ -24,7 +24,9 @@ about 8 us of the tick (a pymunk step and three queries of the proxy). Default: 
 Per substep the coupling asks pymunk three things (the proxy's velocity, its force set, the
 step) and reads the proxy's position after the step, which is where the next substep, or the
 next tick, starts: the world is stepped only here, so the position at a tick's start is the
-one the last tick ended at.
+one the last tick ended at. The force is set through the property's own setter
+(``pymunk.Body.force.fset``): an assignment to a pymunk body's attribute first goes through a
+Python ``__setattr__`` (there for type checkers), half the cost of the set.
 
 Stability (the documented bound). On the device side the coupling is a sampled spring of a
 one-tick zero-order hold on the end effector, which the hand damps by ``b_h``; it stays passive
@@ -42,10 +44,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import pymunk
+
 from estimation import checks
 from scenes.planar_worlds import PlanarWorld
 
 __all__ = ["CouplingParams", "VirtualCoupling"]
+
+#: The proxy's velocity, position and force, through pymunk's properties themselves.
+_velocity, _position, _set_force = pymunk.Body.velocity.fget, pymunk.Body.position.fget, pymunk.Body.force.fset
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -118,14 +125,15 @@ class VirtualCoupling:
         k, b, h, undamp = self._k, self._b, self._h, self._undamp
         px, py = self.proxy_x, self.proxy_y
         sum_x = sum_y = 0.0
+        velocity, position, set_force = _velocity, _position, _set_force
         for _ in range(self._n):
-            pvx, pvy = proxy.velocity
+            pvx, pvy = velocity(proxy)
             # F_c = k (p - p_proxy) + b (v - v_proxy), on the proxy
             fx = k * (x - px) + b * (vx - pvx)
             fy = k * (y - py) + b * (vy - pvy)
-            proxy.force = (fx + undamp * pvx, fy + undamp * pvy)
+            set_force(proxy, (fx + undamp * pvx, fy + undamp * pvy))
             step(h)
-            px, py = proxy.position
+            px, py = position(proxy)
             sum_x += fx
             sum_y += fy
         # the device gets the opposite of the mean: the impulse returned
