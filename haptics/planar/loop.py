@@ -249,6 +249,8 @@ class PlanarLoop:
         speeds = {name: ([0.0] * n, [0.0] * n) for name in self.names}
         objects = renderer.world.objects if hasattr(renderer, "world") else []
         object_cols = [[0.0] * n for _ in range(2 * len(objects))]
+        # per object: its body and its x and y columns
+        tracked = [(body, object_cols[2 * i], object_cols[2 * i + 1]) for i, body in enumerate(objects)]
         faults: list[tuple[int, Fault]] = []
         pacer = Pacer(round(self.dt_s * 1e9), n, realtime=self.params.realtime)
         stop = self._stop
@@ -257,10 +259,11 @@ class PlanarLoop:
 
         # locals for the hot loop
         est0, est1 = self.estimators
-        n_est = len(self.names)
-        speed0 = [speeds[name][0] for name in self.names]
-        speed1 = [speeds[name][1] for name in self.names]
+        # per estimator: both axes' estimators and columns; the source's and the observer's columns
+        axes = [(e0, e1, *speeds[name]) for e0, e1, name in zip(est0, est1, self.names, strict=True)]
+        src0, src1 = speeds[self.names[0]]
         obs_i = self._observer_index
+        obs0, obs1 = speeds[self.names[obs_i]]
         ratio, per_count, K, R = self._ratio, self._rad_per_count, self._K, self._R
         per_count_joint = per_count / ratio
         inv_ratio = 1.0 / ratio
@@ -324,15 +327,15 @@ class PlanarLoop:
                 if fault is Fault.NONE and overran:
                     fault = sf0.check_overrun(k, True)
                 if fault is Fault.NONE:
-                    for j in range(n_est):
-                        speed0[j][k] = est0[j].update(s0)
-                        speed1[j][k] = est1[j].update(s1)
-                    w0, w1 = speed0[0][k] * inv_ratio, speed1[0][k] * inv_ratio
-                    o0, o1 = speed0[obs_i][k] * inv_ratio, speed1[obs_i][k] * inv_ratio
+                    for e0, e1, c0, c1 in axes:
+                        c0[k] = e0.update(s0)
+                        c1[k] = e1.update(s1)
+                    w0, w1 = src0[k] * inv_ratio, src1[k] * inv_ratio
+                    o0, o1 = obs0[k] * inv_ratio, obs1[k] * inv_ratio
                 else:
-                    for j in range(n_est):
-                        est0[j].reset()
-                        est1[j].reset()
+                    for e0, e1, _, _ in axes:
+                        e0.reset()
+                        e1.reset()
                     w0 = w1 = o0 = o1 = 0.0
                 # forward kinematics from the encoders, v = J(q) qdot_hat
                 q0 = home0 + s0.counts * per_count_joint
@@ -381,8 +384,8 @@ class PlanarLoop:
                 c0 = tau0 * inv_ratio_K
                 c1 = tau1 * inv_ratio_K
                 if voltage_mode:
-                    command[0] = clip(R * c0 + K * speed0[0][k], supply)
-                    command[1] = clip(R * c1 + K * speed1[0][k], supply)
+                    command[0] = clip(R * c0 + K * src0[k], supply)
+                    command[1] = clip(R * c1 + K * src1[k], supply)
                 else:
                     command[0], command[1] = c0, c1
                 device.write(command)
@@ -396,8 +399,8 @@ class PlanarLoop:
                 ep_c[k] = port_x.energy_J + port_y.energy_J
                 diss_c[k] = pc0.dissipated_J + pc1.dissipated_J
                 fault_col[k] = fault
-                for i, body in enumerate(objects):
-                    object_cols[2 * i][k], object_cols[2 * i + 1][k] = body.position
+                for body, ox_c, oy_c in tracked:
+                    ox_c[k], oy_c[k] = body.position
                 if renderer.touching:
                     dx, dy = x - px, y - py
                     stretch = math.sqrt(dx * dx + dy * dy)
@@ -423,7 +426,7 @@ class PlanarLoop:
                 gc.enable()
             contacts.finish(ticks)
             contacts_task.finish(ticks)
-        filled = {name: np.array(cols[name][:ticks]) for name in names}
+        filled = {name: np.array(cols[name][:ticks], dtype=np.float64) for name in names}
         filled.update(zip(_TRUE_POSITION, kin.positions(filled["true_q0_rad"], filled["true_q1_rad"]), strict=True))
         return PlanarResult(
             scene=self.name, params=self.params, ticks=ticks, dt_s=self.dt_s,
