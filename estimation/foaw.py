@@ -26,15 +26,18 @@ grows from 1 while the window is accepted, stops at the first rejected one, and 
 the slope of the last accepted window; ``n = 1`` is always accepted (both of its samples are on
 either line). Before two samples exist the output is 0.
 
-The arithmetic is on counts, ``nb = noise_bound_counts``:
+The arithmetic is on counts, in Python integers, ``nb = noise_bound_counts``:
 
 * end-fit: with ``s_j = c[k] - c[k-j]`` the test of sample ``j`` is ``|j s_n / n - s_j| <= nb``,
   i.e. the slope ``s_n / n`` (counts per tick) lies in ``[(s_j - nb) / j, (s_j + nb) / j]``. The
   intersection of these intervals over the interior ``j < n`` is narrowed as ``n`` grows, so an
-  update costs O(N) rather than the O(N^2) of testing every sample of every window. The counts
-  are held as floats (exact below 2^53; float-only arithmetic is the faster in CPython) and the
-  divisions are correctly rounded, which keeps the order of these small rationals: the float
-  tests are the exact ones for a dyadic ``nb`` such as the default 0.5, ties included.
+  update costs O(N) rather than the O(N^2) of testing every sample of every window. Every bound is
+  scaled by ``Q L``, with ``nb = P / Q`` exactly (the float's own ratio) and ``L = lcm(1..N)``, so
+  that window ``n``'s slope is the integer ``b_n = s_n Q L / n`` and a bound ``b_j -+ P L / j``, where
+  ``b_j`` is window ``j``'s slope, already computed when window ``j`` was: each window costs one
+  multiplication, two additions and compares of integers, the tests are exact for any ``nb`` (ties,
+  a sample at exactly d, are inside), and the slope is ``b_n / (Q L)``, the correctly rounded
+  ``s_n / n``.
 * best-fit: with ``u_i = c[k-i] - c[k]``, ``S0 = sum u_i``, ``S1 = sum (n - 2i) u_i`` and
   ``A = n (n+1) (n+2)``, the residual of sample ``i`` times ``A`` is the integer
   ``A u_i + 6 S1 i - (n (n+2) S0 + 3 n S1)``, tested against ``floor(nb A)`` (exact). ``S0`` and
@@ -100,22 +103,24 @@ class Foaw(Estimator):
         size = n_max + 1
         self._n_max = n_max
         self._size = size
-        self._nb = float(p.noise_bound_counts)
         self._best = p.fit == "best"
         self._scale = setup.rad_per_count / setup.dt_s
         # the last N + 1 counts, written twice (at pos and pos + N + 1) so that the sample n
-        # ticks back is buf[pos + N + 1 - n], with no wrap-around; floats for the end-fit
-        # (exact integers below 2^53, and float-only arithmetic is the faster in CPython),
-        # ints for the best-fit's integer tests
-        self._buf: list[float] | list[int] = [0] * (2 * size) if self._best else [0.0] * (2 * size)
-        # end-fit: per number m of earlier samples, the windows n = 2..m as (n, n - 1, n)
-        self._steps = [[(n, float(n - 1), float(n)) for n in range(2, m + 1)] for m in range(size)]
+        # ticks back is buf[pos + N + 1 - n], with no wrap-around
+        self._buf = [0] * (2 * size)
+        # end-fit: nb = P / Q, L = lcm(1..N); slopes and bounds times Q L are integers; per number m
+        # of earlier samples, the windows n = 2..m as (n, Q L / n, P L / n)
+        big_p, big_q = Fraction(p.noise_bound_counts).as_integer_ratio()
+        lcm = math.lcm(*range(1, size))
+        self._ql = big_q * lcm
+        self._pl = big_p * lcm
+        self._windows = [[(n, self._ql // n, self._pl // n) for n in range(2, m + 1)] for m in range(size)]
         # best-fit: u_i = c[k-i] - c[k] (u_0 = 0), and per n the integers A = n(n+1)(n+2),
         # n(n+2) and floor(nb A), the exact integer tolerance of the integer residuals
         self._u = [0] * size
         self._a = [n * (n + 1) * (n + 2) for n in range(size)]
         self._b = [n * (n + 2) for n in range(size)]
-        self._tol = [math.floor(Fraction(self._nb) * a) for a in self._a]
+        self._tol = [math.floor(Fraction(p.noise_bound_counts) * a) for a in self._a]
         self.reset()
 
     def reset(self) -> None:
@@ -123,54 +128,47 @@ class Foaw(Estimator):
         self._seen = 0  # earlier samples held, saturating at N
 
     def update(self, sample: Sample) -> float:
-        if self._best:
-            return self._update_best(sample.counts)
-        c = float(sample.counts)
-        top, m = self._push(c)
-        if m == 0:
-            return 0.0
-        buf = self._buf
-        nb = self._nb
-        # n = 1: b_1 = (y[k] - y[k-1]) / T, always accepted
-        s = c - buf[top - 1]
-        slope = s
-        lo = -math.inf
-        hi = math.inf
-        for n, j, nf in self._steps[m]:
-            # the interior sample j = n - 1 joins the test:
-            # (s_j - nb) / j <= s_n / n <= (s_j + nb) / j
-            bound = (s - nb) / j
-            if bound > lo:
-                lo = bound
-            bound = (s + nb) / j
-            if bound < hi:
-                hi = bound
-            s = c - buf[top - n]
-            # b_n = (y[k] - y[k-n]) / (n T), in counts per tick
-            b = s / nf
-            if b < lo or b > hi:
-                break
-            slope = b
-        return self._scale * slope
-
-    def _push(self, c: float) -> tuple[int, int]:
-        """Store the newest count (twice: the ring is read without wrapping); returns the index
-        of the newest one and how many samples came before it."""
+        c = sample.counts
+        # store the newest count twice (the ring is read without wrapping)
         buf = self._buf
         pos = self._pos
         top = pos + self._size
         buf[pos] = c
         buf[top] = c
         self._pos = pos + 1 if pos < self._n_max else 0
-        m = self._seen
+        m = self._seen  # samples before this one
         if m < self._n_max:
+            if not m:
+                self._seen = 1
+                return 0.0
             self._seen = m + 1
-        return top, m
+        if self._best:
+            return self._fit_best(c, top, m)
+        # n = 1: b_1 = (y[k] - y[k-1]) / T, always accepted; times Q L
+        ql = self._ql
+        b = (c - buf[top - 1]) * ql
+        slope = b
+        # the interior sample j = 1 of window 2: (s_1 - nb) / 1 <= s_2 / 2 <= (s_1 + nb) / 1
+        d = self._pl
+        lo = b - d
+        hi = b + d
+        for n, ql_n, d in self._windows[m]:
+            # b_n = (y[k] - y[k-n]) / (n T), in counts per tick, times Q L
+            b = (c - buf[top - n]) * ql_n
+            if b < lo or b > hi:
+                break
+            slope = b
+            # sample j = n joins the interior of the next window: (s_j -+ nb) / j, times Q L
+            x = b - d
+            if x > lo:
+                lo = x
+            x = b + d
+            if x < hi:
+                hi = x
+        return self._scale * (slope / ql)
 
-    def _update_best(self, c: int) -> float:
-        top, m = self._push(c)
-        if m == 0:
-            return 0.0
+    def _fit_best(self, c: int, top: int, m: int) -> float:
+        """The best-fit window search for the newest count ``c`` (at ``buf[top]``), ``m`` samples before it."""
         buf = self._buf
         u = self._u
         # n = 1: the line through two samples, slope c[k] - c[k-1], always accepted

@@ -7,6 +7,7 @@ measured settled value (said so where it is); each case is built so that a wrong
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -256,6 +257,28 @@ def test_foaw_end_fit_counts_a_sample_at_exactly_d_as_inside(setup, noisy_block)
     counts = noisy_block.counts[:1500]
     w = Foaw(setup).estimate(block(counts))
     np.testing.assert_array_equal(w, foaw_end_reference_exact(counts, 16, 1))
+
+
+@pytest.mark.parametrize("nb", [2 / 3, 0.7])
+def test_foaw_end_fit_is_exact_for_a_bound_that_is_not_dyadic(setup, nb):
+    """The window tests are exact in integers for any d (the float's own value, a ratio P / Q): on a
+    quantised 1/3 count per tick, residuals of exactly 1/3 and 2/3 count are everywhere, and the float
+    2/3 lies just below 2/3, so those samples are outside; a Fraction reference decides the same at
+    every tick (the earlier float tests of rounded bounds differed on 498 of these 1500 ticks at
+    d = 2/3, on 33 at d = 0.7)."""
+    c = np.floor(np.arange(1500) / 3 + np.random.default_rng(5).uniform(-0.3, 0.3, 1500)).astype(np.int64)
+    w = Foaw(setup, FoawParams(noise_bound_counts=nb)).estimate(block(c))
+    d = Fraction(nb)
+    c = c.tolist()
+    expected = [0.0]
+    for k in range(1, len(c)):
+        best = (1, c[k] - c[k - 1])
+        for n in range(2, min(16, k) + 1):
+            if any(abs(Fraction(n * (c[k - j] - c[k]) + j * (c[k] - c[k - n]), n)) > d for j in range(1, n)):
+                break
+            best = (n, c[k] - c[k - n])
+        expected.append(SCALE * (best[1] / best[0]))
+    np.testing.assert_array_equal(w, expected)
 
 
 def test_foaw_best_and_end_fit_differ_on_the_slow_ramp(setup):
