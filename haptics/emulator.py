@@ -214,6 +214,7 @@ class BoardEmulator:
         self._master = self._slave = -1
         self.port = ""
         self._command = [0.0] * axes
+        self._off = [0.0] * axes
         self._restart()
         self._armed = False  # injections wait for a host's first restart
         #: Counters, for the summary at the end.
@@ -361,7 +362,7 @@ class BoardEmulator:
                 self._tripped = True
                 self.watchdog_trips += 1
                 live = False
-            dev.write(self._command if live else [0.0] * len(self._command))
+            dev.write(self._command if live else self._off)
         tick = dev.tick
         injection = self._injection(tick)
         if self._plugged_at >= 0 and tick >= self._plugged_at:
