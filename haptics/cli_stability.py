@@ -5,10 +5,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from estimation import checks
 from estimation.errors import ConfigError
+
+if TYPE_CHECKING:
+    from haptics.config import DeviceConfig
+    from haptics.zwidth import ProbeParams
+    from haptics.zwidth_map import Grid
 
 __all__ = ["add_parsers"]
 
@@ -19,17 +26,26 @@ _PROGRESS_POINTS = 20
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``zwidth`` and ``energy`` on ``sub``."""
     from estimation import estimator_names
+    from haptics.zwidth_effects import DEFAULT_SOURCES, EFFECTS_GRID
     from haptics.zwidth_map import Grid
 
     names = estimator_names()
     z = sub.add_parser("zwidth", help="sweep wall stiffness and damping: which does each velocity source render stably")
-    z.add_argument("--velocity", nargs="+", choices=names, default=["encoder", "current"], metavar="NAME",
-                   help="velocity sources (default: encoder current)")
+    mode = z.add_mutually_exclusive_group()
+    mode.add_argument("--effects", action="store_true",
+                      help="from the ideal device, add the device's effects one at a time (encoder difference), "
+                           "then swap the velocity source: effects.png, effects.csv, effects.json")
+    mode.add_argument("--validate", action="store_true",
+                      help="measure the released handle's largest stable K on the ideal device by bisection in the "
+                           "16 cases of the validation, against the eigenvalue bound: validation.json")
+    z.add_argument("--velocity", nargs="+", choices=names, metavar="NAME",
+                   help=f"velocity sources (default: encoder current; with --effects the sources swapped in: "
+                        f"{' '.join(DEFAULT_SOURCES)})")
     z.add_argument("--passivity", choices=("on", "off"), default="off",
                    help="passivity controller (default: %(default)s)")
-    z.add_argument("--grid", default=Grid().spec(),
+    z.add_argument("--grid",
                    help="K_LOW:K_HIGH:N_K,B_LOW:B_HIGH:N_B, K log-spaced (N m/rad), B linear (N m s/rad) "
-                        "(default: %(default)s)")
+                        f"(default: {Grid().spec()}; with --effects {EFFECTS_GRID.spec()})")
     z.add_argument("--duration", type=float, default=1.0, help="seconds of each probe (default: %(default)s)")
     z.add_argument("--config", type=Path, help="device TOML file (default: the wall scene's device)")
     z.add_argument("--ideal", type=float, metavar="B_PHYS",
@@ -38,7 +54,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     z.add_argument("--workers", type=int, help="local processes (default: one per core)")
     z.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the points on this Dask scheduler")
     z.add_argument("--out", type=Path, default=Path("zwidth"),
-                   help="directory for map.png, points.csv and summary.json (default: %(default)s)")
+                   help="directory for map.png, points.csv and summary.json (effects.*, validation.json) "
+                        "(default: %(default)s)")
     z.add_argument("--json", action="store_true", help="print the JSON summary instead of the table")
     z.set_defaults(handler=_zwidth)
 
@@ -68,9 +85,13 @@ def _zwidth(args: argparse.Namespace) -> int:
     from haptics.scenarios import scenario
     from haptics.zwidth import ProbeParams, ideal_device
     from haptics.zwidth_figures import write_map_figure
-    from haptics.zwidth_map import parse_grid, sweep
+    from haptics.zwidth_map import Grid, parse_grid, sweep
 
-    grid = parse_grid(args.grid)
+    if args.validate:
+        return _validate(args)
+    if args.effects and args.ideal is not None:
+        raise ConfigError("ideal", args.ideal, "no --ideal with --effects (it starts from the device's ideal)")
+    grid = parse_grid(args.grid) if args.grid is not None else None
     probe = ProbeParams(duration_s=checks.positive("duration", args.duration))
     if args.ideal is not None and args.config is not None:
         raise ConfigError("ideal", args.ideal, "either --ideal or --config, not both")
@@ -78,21 +99,27 @@ def _zwidth(args: argparse.Namespace) -> int:
     if args.ideal is not None:
         if not (math.isfinite(args.ideal) and args.ideal >= 0):
             raise ConfigError("ideal", args.ideal, "a physical damping >= 0, N m s/rad")
-        config, device = ideal_device(args.ideal, base.simulation.tick_s), f"ideal, b = {args.ideal:g} N m s/rad"
+        config = ideal_device(args.ideal, base.simulation.tick_s)
+        device = f"the ideal device (b = {args.ideal:g} N m s/rad)"
     elif args.config is not None:
-        config, device = load_config(args.config, base=base), str(args.config)
+        config, device = load_config(args.config, base=base), f"the device of {args.config}"
     else:
-        config, device = base, "the wall scene's"
-    sources = tuple(dict.fromkeys(args.velocity))
+        config, device = base, "the wall scene's device"
     _out_dir(args.out)
+    if args.effects:
+        return _effects(args, config, device, grid, probe)
+    grid = grid or Grid()
+    sources = tuple(dict.fromkeys(args.velocity or ["encoder", "current"]))
     n = len(sources) * grid.n_k * grid.n_b
     where = args.scheduler or f"{args.workers or 'all'} local workers"
     if not args.json:
         print(f"zwidth: {len(sources)} sources x {grid.n_k} K x {grid.n_b} B = {n} points, passivity "
-              f"{args.passivity}, device {device}, {args.duration:g} s probes, on {where}", flush=True)
+              f"{args.passivity}, {device}, {args.duration:g} s probes, on {where}", flush=True)
     zmap = sweep(sources, grid, config, probe=probe, passivity=args.passivity == "on", seed=args.seed,
                  workers=args.workers, scheduler=args.scheduler, progress=n >= _PROGRESS_POINTS)
-    write_map_figure(zmap, config, args.out / "map.png", title=f"device {device}, passivity {args.passivity}")
+    write_map_figure(zmap, config, args.out / "map.png",
+                     title=f"Wall stiffness and damping rendered stably on {device}, "
+                           f"passivity controller {args.passivity}")
     zmap.write_csv(args.out / "points.csv")
     summary = {**zmap.to_json(), "device": device, "probe_duration_s": args.duration}
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -102,6 +129,58 @@ def _zwidth(args: argparse.Namespace) -> int:
         print(zmap.table())
         print(f"map.png, points.csv and summary.json in {args.out}/ ({zmap.elapsed_s:.1f} s, "
               f"{n / zmap.elapsed_s:.1f} points/s)")
+    return 0
+
+
+def _effects(args: argparse.Namespace, config: DeviceConfig, device: str, grid: Grid | None,
+             probe: ProbeParams) -> int:
+    from haptics.zwidth_effects import DEFAULT_SOURCES, EFFECTS_GRID, effect_steps, run_effects
+    from haptics.zwidth_figures import write_effects_figure
+
+    grid = grid or EFFECTS_GRID
+    sources = tuple(dict.fromkeys(args.velocity or DEFAULT_SOURCES))
+    n = len(effect_steps(config, sources)) * grid.n_k * grid.n_b
+    if not args.json:
+        where = args.scheduler or f"{args.workers or 'all'} local workers"
+        print(f"zwidth --effects: {n // (grid.n_k * grid.n_b)} steps x {grid.n_k} K x {grid.n_b} B = {n} points, "
+              f"passivity {args.passivity}, from {device}, {args.duration:g} s probes, on {where}", flush=True)
+    result = run_effects(config, sources=sources, grid=grid, probe=probe, passivity=args.passivity == "on",
+                         seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                         progress=n >= _PROGRESS_POINTS)
+    write_effects_figure(result, config, args.out / "effects.png",
+                         title=f"What moves the stability boundary of a wall on {device}, "
+                               f"passivity controller {args.passivity}")
+    result.write_csv(args.out / "effects.csv")
+    summary = {**result.to_json(), "device": device, "probe_duration_s": args.duration}
+    (args.out / "effects.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(result.table())
+        print(f"effects.png, effects.csv and effects.json in {args.out}/ ({result.elapsed_s:.1f} s, "
+              f"{n / result.elapsed_s:.1f} points/s)")
+    return 0
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from haptics.zwidth_validation import CASES, run_validation, validation_json, validation_table
+
+    _out_dir(args.out)
+    if not args.json:
+        print(f"zwidth --validate: {len(CASES)} cases on the ideal device, released bare knob, encoder difference, "
+              "bisection to 0.1 %", flush=True)
+    start = time.perf_counter()
+    rows = run_validation(CASES, workers=args.workers, progress=not args.json)
+    elapsed = time.perf_counter() - start
+    summary = {"cases": validation_json(rows), "elapsed_s": round(elapsed, 3)}
+    (args.out / "validation.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(validation_table(rows))
+        worst = max(abs(r.measured_over_bound - 1.0) for r in rows)
+        print(f"measured K_max within {100 * worst:.2f} % of the eigenvalue bound (goal 5 %); "
+              f"validation.json in {args.out}/ ({elapsed:.1f} s)")
     return 0
 
 

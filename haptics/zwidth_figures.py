@@ -1,4 +1,5 @@
-"""The K-B plane of a Z-width map, one panel per velocity source (PNG, no display needed)."""
+"""Figures of Z-width experiments (PNG, no display needed): a map's K-B plane, one panel per
+velocity source, and the boundaries of the effects experiment overlaid."""
 
 from __future__ import annotations
 
@@ -9,10 +10,11 @@ from matplotlib.figure import Figure
 
 from haptics.config import DeviceConfig
 from haptics.zwidth import Verdict
+from haptics.zwidth_effects import EffectsResult
 from haptics.zwidth_map import ZWidthMap
 from haptics.zwidth_validation import ideal_boundary
 
-__all__ = ["write_map_figure"]
+__all__ = ["write_effects_figure", "write_map_figure"]
 
 
 def write_map_figure(zmap: ZWidthMap, config: DeviceConfig, path: Path, title: str = "") -> None:
@@ -43,6 +45,40 @@ def write_map_figure(zmap: ZWidthMap, config: DeviceConfig, path: Path, title: s
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("wall stiffness K (N m/rad)")
     axes[0].legend(loc="lower right", fontsize=7)
+    if title:
+        fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+
+
+def write_effects_figure(effects: EffectsResult, config: DeviceConfig, path: Path, title: str = "") -> None:
+    """The boundaries K_max(B) of every step, overlaid: the effects on the encoder difference (left),
+    the sources on the device itself (right), each with the ideal sampled-data bound dashed."""
+    fig = Figure(figsize=(11.0, 4.8), layout="constrained")
+    left, right = fig.subplots(1, 2, sharey=True)
+    k, b = effects.grid.stiffness(), effects.grid.damping()
+    fine = np.linspace(b[0], b[-1], 200)
+    bound = ideal_boundary(config, fine, effects.maps[0].probe.release_inertia_kgm2)
+    shown = bound > 0
+    chain = [i for i, s in enumerate(effects.steps) if s.source == "encoder"]
+    swaps = [chain[-1], *(i for i in range(len(effects.steps)) if i not in chain)]
+    for ax, which, heading in ((left, chain, "effects added one at a time (encoder difference)"),
+                               (right, swaps, "velocity sources on the device itself")):
+        ax.plot(1e3 * fine[shown], bound[shown], "--", color="tab:blue", lw=1.2, label="ideal sampled-data bound")
+        colors = [f"C{j}" for j in range(10)]
+        for n, i in enumerate(which):
+            step, zmap = effects.steps[i], effects.maps[i]
+            edge = [np.nan if e is None else e for e in zmap.boundary(step.source)]
+            label = step.label if ax is left else step.source
+            # later steps drawn thinner on top, so identical boundaries stay visible
+            ax.plot(1e3 * b, edge, marker="os^vDP<>"[n % 8], ms=7 - 0.6 * n, lw=2.4 - 0.25 * n,
+                    color=colors[(n + 1) % 10], label=f"{label} (area {zmap.area(step.source):.2f})")
+        ax.set_yscale("log")
+        ax.set_ylim(k[0] / 1.5, k[-1] * 1.5)
+        ax.set_xlabel("wall damping B (mN m s/rad)")
+        ax.set_title(heading, fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(loc="lower right", fontsize=7)
+    left.set_ylabel("largest stable wall stiffness K_max (N m/rad)")
     if title:
         fig.suptitle(title)
     fig.savefig(path, dpi=110)

@@ -14,6 +14,7 @@ from haptics.stability_theory import (
     gil_bound,
     imposed_motion_power,
     max_stable_stiffness,
+    max_stiffness_at_rate,
     spectral_radius,
     tightest_frequency,
 )
@@ -27,6 +28,18 @@ def test_eigenvalue_bound_matches_published_check(B, k_max):
     assert k == pytest.approx(k_max, abs=0.05)
     args = {"inertia_kgm2": 0.1, "physical_damping_Nms_rad": 0.5, "period_s": 1e-3}
     assert spectral_radius(0.999 * k, B, **args) < 1.0 < spectral_radius(1.001 * k, B, **args)
+
+
+@pytest.mark.parametrize("B", [-0.5e-4, 0.0, 1e-4, 3e-4])
+def test_stiffness_at_a_decay_rate_is_where_the_radius_crosses_it(B):
+    # the bare knob, b = 0.1 mN m s/rad, 1 kHz: below the bound, the slowest mode decays at -0.5 /s
+    args = {"inertia_kgm2": 1.23e-6, "physical_damping_Nms_rad": 1e-4, "period_s": 1e-3}
+    k = max_stiffness_at_rate(B, -0.5, **args)
+    assert 0.9 * max_stable_stiffness(B, **args) < k < max_stable_stiffness(B, **args)
+    r = math.exp(-0.5e-3)
+    assert spectral_radius(0.999 * k, B, **args) < r < spectral_radius(1.001 * k, B, **args)
+    with pytest.raises(ValueError, match=r"growth_per_s = 0\.5: expected a decay rate < 0"):
+        max_stiffness_at_rate(B, 0.5, **args)
 
 
 @pytest.mark.parametrize("B", [-0.2, 0.0, 0.5, 1.5])

@@ -1,8 +1,11 @@
-"""Z-width: the released handle's largest stable K against the eigenvalue bound, the criterion's
-independence from the run's length, the passivity controller's effect, the command line."""
+"""Z-width: the released handle's largest stable K against the eigenvalue bound (either side of it,
+and measured by bisection), the criterion's independence from the run's length, noise-driven
+motion told from instability, the passivity controller's effect, the effects experiment, the
+command line."""
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 
@@ -10,8 +13,9 @@ import pytest
 
 from haptics.cli import main
 from haptics.scenarios import scenario
-from haptics.stability_theory import max_stable_stiffness
-from haptics.zwidth import PROBES, PointTask, ProbeParams, classify, ideal_device, run_point, run_probe
+from haptics.stability_theory import max_stable_stiffness, max_stiffness_at_rate
+from haptics.zwidth import PROBES, PointTask, ProbeParams, Verdict, classify, ideal_device, run_point, run_probe
+from haptics.zwidth_validation import VALIDATION_PROBE, measure_max_stiffness
 
 #: Inertia at the handle of the default knob: rotor 1.03e-6 + handle 0.2e-6 kg m^2.
 KNOB_INERTIA = 10.3e-7 + 2.0e-7
@@ -41,6 +45,22 @@ def test_released_handle_stable_up_to_the_eigenvalue_bound_within_5_percent(rate
     assert below.growth_per_s < 0.0
 
 
+def test_bisection_finds_the_criterions_stiffness_of_the_eigenvalues():
+    """b = 0.1 mN m s/rad, B = 0, 1 kHz, the bare knob: the largest K the criterion calls stable is
+    where the slowest eigenvalue decays at the criterion's -0.5 /s, 1.3 % below the bound."""
+    b, T = 1e-4, 1e-3
+    args = {"inertia_kgm2": KNOB_INERTIA, "physical_damping_Nms_rad": b, "period_s": T}
+    bound = max_stable_stiffness(0.0, **args)
+    criterion = max_stiffness_at_rate(0.0, VALIDATION_PROBE.min_growth_per_s, **args)
+    m = measure_max_stiffness(0.0, ideal_device(b, T), k_start_Nm_rad=0.1, rtol=2e-3)
+    assert m.stable_Nm_rad < m.unstable_Nm_rad < 1.002 * m.stable_Nm_rad
+    # the bracket holds the criterion's K; the windows' rms ratio measures the dominant mode's rate
+    # (the other eigenvalue decays at hundreds of 1/s, gone by the early window): to 0.1 %
+    assert m.stable_Nm_rad == pytest.approx(criterion, rel=3e-3)
+    assert m.stable_Nm_rad == pytest.approx(bound, rel=0.05)
+    assert m.growth_at_stable_per_s == pytest.approx(-0.5, abs=0.05)
+
+
 DEFAULT = scenario("wall").device
 POINTS = [(k, b) for k in (0.3, 1.0, 3.0) for b in (0.0, 0.001, 0.003)]
 
@@ -65,7 +85,31 @@ def test_passivity_controller_extends_the_encoder_stable_region():
 
     off, on = point(False), point(True)
     assert not off.stable and on.stable, (off.reason, on.reason)
+    assert off.verdict is Verdict.UNSTABLE and on.verdict is Verdict.STABLE
     assert [v.probe for v in on.probes] == list(PROBES)
+
+
+def test_noise_driven_motion_is_noisy_not_unstable():
+    """The current model on a soft damped wall (K = 0.02 N m/rad, B = 2 mN m s/rad): B times its
+    noise (about 1.1 rad/s rms) is a random torque that keeps the released handle moving, an rms of
+    order sigma_w sqrt(B T / (2 K)) = 5 counts, above the 2-count level, with no growth; with
+    noiseless sensors the same probe settles below the level."""
+    level = 2.0 * 2.0 * math.pi / DEFAULT.encoder.counts_per_rev
+    p = run_point(PointTask(source="current", stiffness_Nm_rad=0.0207, damping_Nms_rad=0.002, index=(1, 2, 6),
+                            seed=0, config=DEFAULT, probe=ProbeParams(), passivity=False))
+    release = p.probes[PROBES.index("release")]
+    assert release.verdict is Verdict.NOISY and release.reason == "noise-driven"
+    assert release.amplitude_late_rad > 2.0 * level > 2.0 * release.amplitude_late_noiseless_rad
+    assert p.verdict is Verdict.NOISY and p.stable and p.reason == "release: noise-driven"
+    # B = 0 with the encoder difference: the handle oscillates on the wall with almost no damping
+    # (the device's 2e-7 N m s/rad), a motion of its own. Run again with noiseless sensors, it is
+    # the same to the bit (the encoder difference and the current drive read neither sensor):
+    # unstable
+    q = run_point(PointTask(source="encoder", stiffness_Nm_rad=0.0207, damping_Nms_rad=0.0, index=(0, 2, 2),
+                            seed=0, config=DEFAULT, probe=ProbeParams(), passivity=False))
+    own = q.probes[PROBES.index("release")]
+    assert own.reason == "sustained oscillation" and own.amplitude_late_rad > level
+    assert own.amplitude_late_noiseless_rad == own.amplitude_late_rad and q.verdict is Verdict.UNSTABLE
 
 
 def test_command_line_sweep_writes_map_points_and_summary(tmp_path, capsys):
@@ -81,6 +125,25 @@ def test_command_line_sweep_writes_map_points_and_summary(tmp_path, capsys):
     assert summary == json.loads((out / "summary.json").read_text())
 
 
+def test_effects_experiment_adds_one_effect_at_a_time(tmp_path, capsys):
+    out = tmp_path / "e"
+    code = main(["zwidth", "--effects", "--velocity", "current", "--grid", "0.3:3:2,0.001:0.003:2", "--duration",
+                 "0.2", "--workers", "1", "--out", str(out), "--json"])
+    assert code == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert [s["source"] for s in summary["steps"]] == ["encoder"] * 6 + ["current"]
+    assert summary["points"] == 7 * 4 and summary == json.loads((out / "effects.json").read_text())
+    assert (out / "effects.png").stat().st_size > 10_000
+    with (out / "effects.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 7 * 4
+    by_step = [[r for r in rows if r["i_step"] == str(i)] for i in range(7)]
+    # the sensors' step (4) changes nothing for the encoder difference: the same points to the bit
+    # as the inductance step (3), though each step's points draw their own noise
+    columns = [c for c in rows[0] if c not in ("i_step", "step")]
+    assert [[r[c] for c in columns] for r in by_step[4]] == [[r[c] for c in columns] for r in by_step[3]]
+
+
 @pytest.mark.parametrize(("args", "message"), [
     (["--grid", "1:0.1:5,0:1:3"], "haptics: error: grid = '1:0.1:5,0:1:3': expected K_LOW:K_HIGH:N_K,B_LOW:B_HIGH:N_B"),
     (["--grid", "0.1:1:5"], "haptics: error: grid = '0.1:1:5': expected"),
@@ -88,6 +151,7 @@ def test_command_line_sweep_writes_map_points_and_summary(tmp_path, capsys):
     (["--duration", "-1"], "haptics: error: duration = -1.0: expected a number > 0"),
     (["--workers", "0"], "haptics: error: workers = 0: expected an integer >= 1"),
     (["--scheduler", "nohost:1"], "haptics: error: scheduler = 'nohost:1': expected an address tcp://HOST:PORT"),
+    (["--effects", "--ideal", "1e-4"], "haptics: error: ideal = 0.0001: expected no --ideal with --effects"),
 ])
 def test_bad_input_is_one_line_and_status_2(tmp_path, capsys, args, message):
     code = main(["zwidth", "--grid", "0.3:3:2,0:0.002:2", "--out", str(tmp_path / "z"), *args])
