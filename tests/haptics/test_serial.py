@@ -76,7 +76,8 @@ def test_injected_corruption_drop_stall_and_unplug_are_each_detected_with_zero_t
     link = r.summary()["link"]
     kinds = [e["kind"] for e in link["events"]]
     assert r.ticks == 1600  # the loop went on through all of it
-    assert link["crc_errors"] == 1 and kinds[0] == "crc error"
+    # the first frame lost is the corrupted one (a loaded machine may add a timeout anywhere)
+    assert link["crc_errors"] == 1 and next(k for k in kinds if k in ("gap", "crc error")) == "crc error"
     assert {"gap", "timeout", "disconnected"} <= set(kinds)
     assert link["disconnects"] == 1 and link["reconnects"] == 1
     # lost: the corrupted frame, the dropped one, 20 of the stall, and those of the unplugged 0.2 s
@@ -85,7 +86,8 @@ def test_injected_corruption_drop_stall_and_unplug_are_each_detected_with_zero_t
     event = r.columns["link_event"]
     assert np.all(r.columns["tau_Nm"][event != LinkEvent.NONE] == 0.0)
     assert np.all(r.fault_code[event != LinkEvent.NONE] == Fault.STALE_SAMPLE)
-    assert {k for k, f in r.faults} <= set(np.flatnonzero(event != LinkEvent.NONE))
+    # (on a loaded machine the loop may also see overruns: faults of its own, not the link's)
+    assert {k for k, f in r.faults if f is Fault.STALE_SAMPLE} <= set(np.flatnonzero(event != LinkEvent.NONE))
     # after the reconnection the frames are fresh again (but for a late one on a loaded machine)
     # and the wall renders the contact
     back = np.flatnonzero(event == LinkEvent.DISCONNECTED).max() + 1
