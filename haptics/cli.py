@@ -173,7 +173,7 @@ def _shadows(text: str, source: str) -> tuple[str, ...] | None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from haptics.config import MIN_SUBSTEPS, SimulationParams
+    from haptics.config import MIN_SUBSTEPS
     from haptics.link_run import link_loop, serial_port
     from haptics.loop import LoopParams
     from haptics.passivity import PassivityParams
@@ -186,7 +186,8 @@ def _run(args: argparse.Namespace) -> int:
         # the same physics step where it fits, never fewer than MIN_SUBSTEPS per tick
         tick = 1.0 / args.rate
         substeps = max(MIN_SUBSTEPS, round(tick / config.simulation.physics_step_s))
-        config = dataclasses.replace(config, simulation=SimulationParams(tick_s=tick, physics_step_s=tick / substeps))
+        config = dataclasses.replace(config, simulation=dataclasses.replace(
+            config.simulation, tick_s=tick, physics_step_s=tick / substeps))
     params = LoopParams(velocity=args.velocity, shadows=_shadows(args.shadow, args.velocity),
                         observer_velocity=args.observer_velocity, realtime=args.realtime, clock=args.clock,
                         passivity=PassivityParams(enabled=args.passivity == "on"))

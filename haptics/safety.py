@@ -3,7 +3,8 @@
 Faults, checked every tick before anything is rendered:
 
 * ``non-finite sample``: a current or voltage that is NaN or infinite;
-* ``encoder jump``: more counts in one tick than the motor can turn at ``max_speed_rad_s``;
+* ``encoder jump``: more counts since the last sample than the motor can turn at ``max_speed_rad_s``
+  in the time between them (one tick, or longer after stale samples: a link outage);
 * ``current saturated``: a current conversion hit an ADC rail (``Sample.status``);
 * ``stale sample``: a sample time not after the previous one;
 * ``overruns``: more than ``max_overruns`` missed deadlines within the last second (real time);
@@ -92,7 +93,9 @@ class SafetySupervisor:
 
     def __init__(self, params: SafetyParams, dt_s: float, counts_per_rev: int, torque_limit_Nm: float) -> None:
         self.params = params
-        self._max_jump = math.ceil(params.max_speed_rad_s * dt_s * counts_per_rev / (2.0 * math.pi)) + 1
+        # counts per second at the fastest speed; a jump is more than that over the time elapsed, plus one
+        self._max_rate = params.max_speed_rad_s * counts_per_rev / (2.0 * math.pi)
+        self._dt = dt_s
         self._limit = torque_limit_Nm
         self._ramp_ticks = max(1, round(params.ramp_s / dt_s))
         self._hold_ticks = round(params.hold_s / dt_s)
@@ -118,7 +121,9 @@ class SafetySupervisor:
             fault = Fault.NON_FINITE_SAMPLE
         elif sample.t_s <= self._prev_t:
             fault = Fault.STALE_SAMPLE
-        elif self._started and abs(sample.counts - self._prev_counts) > self._max_jump:
+        # more than ceil(rate elapsed) + 1 counts: for integer counts, at least rate elapsed + 2
+        elif self._started and abs(sample.counts - self._prev_counts) - 2 >= self._max_rate * max(
+                self._dt, sample.t_s - self._prev_t):
             fault = Fault.ENCODER_JUMP
         elif sample.status & STATUS_CURRENT_SATURATED:
             fault = Fault.CURRENT_SATURATED

@@ -27,7 +27,7 @@ from estimation import checks
 from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.hand import AngleStep, HandParams, Intent, Sinusoid
-from haptics.loop import HapticLoop, LoopParams
+from haptics.loop import Device, HapticLoop, LoopParams
 from haptics.mechanism import MechanismParams
 from haptics.planar.scenario import PLANAR_SCENARIOS, PlanarScenario, planar_scenario
 from scenes import Damper, DamperParams, Scene, SteerByWire, VehicleParams, Wall
@@ -53,8 +53,9 @@ class Scenario:
         return self.build(self.device.simulation.tick_s).mjcf()
 
     def loop(self, params: LoopParams | None = None, *, config: DeviceConfig | None = None, seed: int = 0,
-             recording: RecordingParams | None = None, properties: dict[str, Any] | None = None) -> HapticLoop:
-        """The haptic loop of this scenario on a simulated device, ready to :meth:`~HapticLoop.run`.
+             recording: RecordingParams | None = None, properties: dict[str, Any] | None = None,
+             device: Device | None = None) -> HapticLoop:
+        """The haptic loop of this scenario, ready to :meth:`~HapticLoop.run`.
 
         Parameters
         ----------
@@ -63,25 +64,36 @@ class Scenario:
         config:
             The device (default: the scenario's own).
         seed:
-            Seed of the sensors' noise.
+            Seed of the simulated sensors' noise.
         recording:
             Record the run to this file, with ``properties`` beside the scene, the seed and the
             loop's settings.
+        device:
+            The device to run on, which must be ``config`` (a board over a link); default: a
+            simulated device with the scenario's hand. The scene's geometry is compiled with the
+            device's model for the recording's 3D view either way.
         """
-        from haptics.device import SimulatedDevice
+        from haptics.device import SimulatedDevice, device_mjcf
 
         params = params or LoopParams()
         config = config or self.device
-        device = SimulatedDevice(config, rng=np.random.default_rng(seed), intent=self.intent,
-                                 scene_mjcf=self.scene_mjcf())
+        run: dict[str, Any] = {"scene": self.name}
+        if device is None:
+            simulated = SimulatedDevice(config, rng=np.random.default_rng(seed), intent=self.intent,
+                                        scene_mjcf=self.scene_mjcf())
+            device, model = simulated, simulated.model
+            run["seed"] = seed
+        else:
+            import mujoco
+
+            model = mujoco.MjModel.from_xml_string(device_mjcf(config, 1, self.scene_mjcf()))
         scene = self.build(config.simulation.tick_s)
-        scene.place(device.model)
+        scene.place(model)
         recorder = None
         if recording is not None:
             from haptics.recording import Recorder
 
-            run = {"scene": self.name, "seed": seed, **params.describe(), **(properties or {})}
-            recorder = Recorder(recording, config, run, device.model)
+            recorder = Recorder(recording, config, {**run, **params.describe(), **(properties or {})}, model)
         return HapticLoop(device, config, scene, params, recorder=recorder)
 
 
