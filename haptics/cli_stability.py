@@ -15,7 +15,6 @@ from estimation.errors import ConfigError
 if TYPE_CHECKING:
     from haptics.config import DeviceConfig
     from haptics.zwidth import ProbeParams
-    from haptics.zwidth_map import Grid
 
 __all__ = ["add_parsers"]
 
@@ -26,7 +25,7 @@ _PROGRESS_POINTS = 20
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``zwidth`` and ``energy`` on ``sub``."""
     from estimation import estimator_names
-    from haptics.zwidth_effects import DEFAULT_SOURCES, EFFECTS_GRID
+    from haptics.zwidth_effects import DEFAULT_SOURCES
     from haptics.zwidth_map import Grid
 
     names = estimator_names()
@@ -34,7 +33,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     mode = z.add_mutually_exclusive_group()
     mode.add_argument("--effects", action="store_true",
                       help="from the ideal device, add the device's effects one at a time (encoder difference), "
-                           "then swap the velocity source: effects.png, effects.csv, effects.json")
+                           "then swap the velocity source; each step's boundary K_max(B) by bisection: "
+                           "effects.png, effects.csv, effects.json")
     mode.add_argument("--validate", action="store_true",
                       help="measure the released handle's largest stable K on the ideal device by bisection in the "
                            "16 cases of the validation, against the eigenvalue bound: validation.json")
@@ -45,7 +45,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                    help="passivity controller (default: %(default)s)")
     z.add_argument("--grid",
                    help="K_LOW:K_HIGH:N_K,B_LOW:B_HIGH:N_B, K log-spaced (N m/rad), B linear (N m s/rad) "
-                        f"(default: {Grid().spec()}; with --effects {EFFECTS_GRID.spec()})")
+                        f"(default: {Grid().spec()}; not with --effects)")
     z.add_argument("--duration", type=float, default=1.0, help="seconds of each probe (default: %(default)s)")
     z.add_argument("--config", type=Path, help="device TOML file (default: the wall scene's device)")
     z.add_argument("--ideal", type=float, metavar="B_PHYS",
@@ -91,6 +91,8 @@ def _zwidth(args: argparse.Namespace) -> int:
         return _validate(args)
     if args.effects and args.ideal is not None:
         raise ConfigError("ideal", args.ideal, "no --ideal with --effects (it starts from the device's ideal)")
+    if args.effects and args.grid is not None:
+        raise ConfigError("grid", args.grid, "no --grid with --effects (it bisects K at fixed B)")
     grid = parse_grid(args.grid) if args.grid is not None else None
     probe = ProbeParams(duration_s=checks.positive("duration", args.duration))
     if args.ideal is not None and args.config is not None:
@@ -107,7 +109,7 @@ def _zwidth(args: argparse.Namespace) -> int:
         config, device = base, "the wall scene's device"
     _out_dir(args.out)
     if args.effects:
-        return _effects(args, config, device, grid, probe)
+        return _effects(args, config, device, probe)
     grid = grid or Grid()
     sources = tuple(dict.fromkeys(args.velocity or ["encoder", "current"]))
     n = len(sources) * grid.n_k * grid.n_b
@@ -132,21 +134,18 @@ def _zwidth(args: argparse.Namespace) -> int:
     return 0
 
 
-def _effects(args: argparse.Namespace, config: DeviceConfig, device: str, grid: Grid | None,
-             probe: ProbeParams) -> int:
-    from haptics.zwidth_effects import DEFAULT_SOURCES, EFFECTS_GRID, effect_steps, run_effects
+def _effects(args: argparse.Namespace, config: DeviceConfig, device: str, probe: ProbeParams) -> int:
+    from haptics.zwidth_effects import DEFAULT_SOURCES, EFFECTS_DAMPING, effect_steps, run_effects
     from haptics.zwidth_figures import write_effects_figure
 
-    grid = grid or EFFECTS_GRID
     sources = tuple(dict.fromkeys(args.velocity or DEFAULT_SOURCES))
-    n = len(effect_steps(config, sources)) * grid.n_k * grid.n_b
+    n = len(effect_steps(config, sources)) * len(EFFECTS_DAMPING)
     if not args.json:
         where = args.scheduler or f"{args.workers or 'all'} local workers"
-        print(f"zwidth --effects: {n // (grid.n_k * grid.n_b)} steps x {grid.n_k} K x {grid.n_b} B = {n} points, "
+        print(f"zwidth --effects: {n // len(EFFECTS_DAMPING)} steps x {len(EFFECTS_DAMPING)} B, K_max by bisection, "
               f"passivity {args.passivity}, from {device}, {args.duration:g} s probes, on {where}", flush=True)
-    result = run_effects(config, sources=sources, grid=grid, probe=probe, passivity=args.passivity == "on",
-                         seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-                         progress=n >= _PROGRESS_POINTS)
+    result = run_effects(config, sources=sources, probe=probe, passivity=args.passivity == "on", seed=args.seed,
+                         workers=args.workers, scheduler=args.scheduler, progress=not args.json)
     write_effects_figure(result, config, args.out / "effects.png",
                          title=f"What moves the stability boundary of a wall on {device}, "
                                f"passivity controller {args.passivity}")
@@ -158,7 +157,7 @@ def _effects(args: argparse.Namespace, config: DeviceConfig, device: str, grid: 
     else:
         print(result.table())
         print(f"effects.png, effects.csv and effects.json in {args.out}/ ({result.elapsed_s:.1f} s, "
-              f"{n / result.elapsed_s:.1f} points/s)")
+              f"{summary['runs']} points run)")
     return 0
 
 

@@ -46,6 +46,7 @@ import dataclasses
 import enum
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,8 +64,9 @@ from haptics.scenarios import Scenario
 from haptics.sensors import AnalogSensorParams, EncoderParams
 from scenes import Wall, WallParams
 
-__all__ = ["PROBES", "PointResult", "PointTask", "ProbeParams", "ProbeVerdict", "Verdict", "classify", "ideal_device",
-           "idealise", "noiseless", "probe_seed", "run_point", "run_probe"]
+__all__ = ["PROBES", "MeasuredBound", "PointResult", "PointTask", "ProbeParams", "ProbeVerdict", "Verdict",
+           "bisect_stiffness", "classify", "ideal_device", "idealise", "noiseless", "probe_seed", "run_point",
+           "run_probe"]
 
 #: The probes every point runs, in order.
 PROBES = ("press", "release")
@@ -326,3 +328,61 @@ def run_point(task: PointTask) -> PointResult:
     return PointResult(source=task.source, stiffness_Nm_rad=task.stiffness_Nm_rad,
                        damping_Nms_rad=task.damping_Nms_rad, index=task.index, verdict=point,
                        probes=tuple(verdicts))
+
+
+@dataclass(frozen=True)
+class MeasuredBound:
+    """A bisection's result: the largest K found stable (``None``: not even the floor) and the
+    smallest found unstable (N m/rad, ``inf``: none up to the ceiling), the growth rate measured at
+    the former (1/s) and the loop runs it took."""
+
+    stable_Nm_rad: float | None
+    unstable_Nm_rad: float
+    growth_at_stable_per_s: float
+    runs: int
+
+
+def bisect_stiffness(is_stable: Callable[[float], tuple[bool, float]], *, k_start_Nm_rad: float, rtol: float,
+                     k_floor_Nm_rad: float, k_ceiling_Nm_rad: float = math.inf) -> MeasuredBound:
+    """The largest stable K by bisection: ``is_stable(K) -> (stable, growth_per_s)`` is a loop run.
+
+    From ``k_start_Nm_rad`` the K is doubled or halved until a stable and an unstable K bracket
+    the boundary (or the floor is unstable, or the ceiling stable), then the bracket is halved
+    geometrically until ``unstable / stable - 1 < rtol``. Assumes the stable K form an interval
+    from the floor, as the sampled-data theory has it.
+
+    Raises
+    ------
+    ConfigError
+        For a start, floor or tolerance that is not > 0, or a start outside [floor, ceiling].
+    """
+    checks.positive("rtol", rtol)
+    checks.positive("k_floor_Nm_rad", k_floor_Nm_rad)
+    if not k_floor_Nm_rad <= k_start_Nm_rad <= k_ceiling_Nm_rad:
+        raise ConfigError("k_start_Nm_rad", k_start_Nm_rad, f"a K from {k_floor_Nm_rad} to {k_ceiling_Nm_rad} N m/rad")
+    runs = 0
+    lo: float | None = None
+    g_lo, hi = math.nan, math.inf
+    k = k_start_Nm_rad
+    while True:  # bracket
+        ok, g = is_stable(k)
+        runs += 1
+        if ok:
+            lo, g_lo = k, g
+            if not math.isinf(hi) or k >= k_ceiling_Nm_rad:
+                break
+            k = min(2.0 * k, k_ceiling_Nm_rad)
+        else:
+            hi = k
+            if lo is not None or k <= k_floor_Nm_rad:
+                break
+            k = max(0.5 * k, k_floor_Nm_rad)
+    while lo is not None and not math.isinf(hi) and hi / lo - 1.0 >= rtol:
+        mid = math.sqrt(lo * hi)
+        ok, g = is_stable(mid)
+        runs += 1
+        if ok:
+            lo, g_lo = mid, g
+        else:
+            hi = mid
+    return MeasuredBound(stable_Nm_rad=lo, unstable_Nm_rad=hi, growth_at_stable_per_s=g_lo, runs=runs)

@@ -13,33 +13,43 @@ the ones before it:
 5. MuJoCo's default first-order integrator instead of RK4: the device itself.
 
 Then, on the device itself, the velocity source is swapped (default: ``current``, ``fused``,
-``kalman-ca``, ``foaw``, ``levant``). Every step is a Z-width map of the same grid
-(:func:`haptics.zwidth_map.grid_tasks`), its points seeded by ``(seed, i_step, i_K, i_B,
-i_probe)``; all the steps' points run as one batch (:func:`haptics.sweep.run_tasks`).
+``kalman-ca``, ``foaw``, ``levant``). For every step and every wall damping B of
+:data:`EFFECTS_DAMPING`, the boundary ``K_max(B)`` is measured by bisection
+(:func:`haptics.zwidth.bisect_stiffness`) on the point's verdict (both probes,
+:func:`haptics.zwidth.run_point`; a noisy point is stable), from the ideal sampled-data bound,
+to ``rtol`` (default 3 %), no lower than ``k_floor`` (0.01 N m/rad: below it, ``None``). The
+**area under the boundary** sums it up: the trapezoid integral over B of ``log10(K_max /
+k_floor)`` (0 where ``K_max`` is ``None``), in decades x mN m s/rad. Each (step, B) is one task
+(:func:`haptics.sweep.run_tasks`); its n-th run is seeded by ``(seed, i_step, i_B, n, i_probe)``.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from estimation import checks
 from haptics.config import DeviceConfig
 from haptics.sweep import Progress, run_tasks
-from haptics.zwidth import ProbeParams, idealise, run_point
-from haptics.zwidth_map import Grid, ZWidthMap, check_sweep, grid_tasks
+from haptics.zwidth import MeasuredBound, PointTask, ProbeParams, bisect_stiffness, idealise, run_point
+from haptics.zwidth_map import check_sweep
+from haptics.zwidth_validation import ideal_boundary
 
-__all__ = ["DEFAULT_SOURCES", "EFFECTS_GRID", "EffectStep", "EffectsResult", "effect_steps", "run_effects"]
+__all__ = ["DEFAULT_SOURCES", "EFFECTS_DAMPING", "EffectStep", "EffectsResult", "effect_steps", "run_effects"]
 
 #: The sources swapped in on the device itself after the effects.
 DEFAULT_SOURCES = ("current", "fused", "kalman-ca", "foaw", "levant")
 
-#: A coarser grid than a map's default (a third of a decade in K, 0.5 mN m s/rad in B from 0: every
-#: source's region needs B > 0 on a device with almost no damping of its own).
-EFFECTS_GRID = Grid(k_low_Nm_rad=0.01, k_high_Nm_rad=10.0, n_k=10, b_low_Nms_rad=0.0, b_high_Nms_rad=0.0035, n_b=8)
+#: The wall dampings B (N m s/rad) where each step's boundary is measured: from 0 (every source's
+#: region needs B > 0 on a device with almost no damping of its own) to 3.5 mN m s/rad.
+EFFECTS_DAMPING = tuple(0.5e-3 * i for i in range(8))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -76,73 +86,120 @@ def effect_steps(base: DeviceConfig, sources: tuple[str, ...] = DEFAULT_SOURCES)
     return tuple(steps)
 
 
+@dataclass(frozen=True, kw_only=True)
+class _BoundaryTask:
+    step: EffectStep
+    damping_Nms_rad: float
+    index: tuple[int, int]  # (i_step, i_B)
+    k_start_Nm_rad: float
+    k_floor_Nm_rad: float
+    rtol: float
+    probe: ProbeParams
+    passivity: bool
+    seed: int
+
+
+def _boundary(task: _BoundaryTask) -> MeasuredBound:
+    runs = 0
+
+    def is_stable(k: float) -> tuple[bool, float]:
+        nonlocal runs
+        runs += 1
+        p = run_point(PointTask(source=task.step.source, stiffness_Nm_rad=k, damping_Nms_rad=task.damping_Nms_rad,
+                                index=(*task.index, runs), seed=task.seed, config=task.step.config,
+                                probe=task.probe, passivity=task.passivity))
+        return p.stable, max(v.growth_per_s for v in p.probes)
+
+    return bisect_stiffness(is_stable, k_start_Nm_rad=task.k_start_Nm_rad, rtol=task.rtol,
+                            k_floor_Nm_rad=task.k_floor_Nm_rad)
+
+
 @dataclass
 class EffectsResult:
-    """Every step's map (one source each), in the steps' order."""
+    """Every step's boundary, measured at each B of ``damping_Nms_rad``."""
 
     steps: tuple[EffectStep, ...]
-    maps: list[ZWidthMap]
-    grid: Grid
+    damping_Nms_rad: tuple[float, ...]
+    bounds: list[list[MeasuredBound]]  # [i_step][i_B]
+    k_floor_Nm_rad: float
+    rtol: float
+    passivity: bool
+    seed: int
+    probe: ProbeParams
     elapsed_s: float
 
+    def boundary(self, i_step: int) -> list[float | None]:
+        """Step ``i_step``'s K_max (N m/rad) per B; ``None`` below the floor."""
+        return [m.stable_Nm_rad for m in self.bounds[i_step]]
+
+    def area(self, i_step: int) -> float:
+        """Area under step ``i_step``'s boundary, decades x mN m s/rad (module docstring)."""
+        height = [0.0 if k is None else math.log10(k / self.k_floor_Nm_rad) for k in self.boundary(i_step)]
+        return float(np.trapezoid(height, 1e3 * np.asarray(self.damping_Nms_rad)))
+
     def table(self) -> str:
-        """Per step: the source, stable area and its noisy part, and the boundary at every grid B."""
-        damping = self.grid.damping()
-        header = ["step", "source", "area", "noisy", *(f"B={1e3 * b:g}" for b in damping)]
-        rows = []
-        for step, zmap in zip(self.steps, self.maps, strict=True):
-            edge = zmap.boundary(step.source)
-            rows.append([step.label, step.source, f"{zmap.area(step.source):.3f}",
-                         f"{zmap.noisy_area(step.source):.3f}", *("-" if e is None else f"{e:.3g}" for e in edge)])
+        """Per step: the source, the area under its boundary and K_max at every B."""
+        header = ["step", "source", "area", *(f"B={1e3 * b:g}" for b in self.damping_Nms_rad)]
+        rows = [[step.label, step.source, f"{self.area(i):.3f}",
+                 *("-" if k is None else f"{k:.3g}" for k in self.boundary(i))] for i, step in enumerate(self.steps)]
         widths = [max(len(r[c]) for r in [header, *rows]) for c in range(len(header))]
         lines = ["  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True)))
                  for r in [header, *rows]]
-        total = self.grid.cell_area * self.grid.n_k * self.grid.n_b
-        lines.append(f"areas in decades x mN m s/rad, of the grid's {total:.3f}; B in mN m s/rad; K_max (N m/rad) "
-                     "per B: the largest grid K below which every grid K is stable")
+        floor = f"{self.k_floor_Nm_rad:g}"
+        lines.append(f"K_max in N m/rad by bisection to {100 * self.rtol:g} % ('-': unstable at {floor}); B in "
+                     f"mN m s/rad; area under the boundary above {floor} N m/rad in decades x mN m s/rad")
         return "\n".join(lines)
 
     def to_json(self) -> dict[str, Any]:
-        """The JSON summary: the grid and, per step, its map's source summary."""
-        out = []
-        for step, zmap in zip(self.steps, self.maps, strict=True):
-            out.append({"label": step.label, **zmap.to_json()["sources"][step.source], "source": step.source})
-        first = self.maps[0].to_json()
-        return {"grid": first["grid"], "passivity": first["passivity"], "seed": first["seed"],
-                "points": sum(len(m.points) for m in self.maps), "elapsed_s": round(self.elapsed_s, 3), "steps": out}
+        """The JSON summary: the settings and, per step, its boundary and area."""
+        return {"damping_Nms_rad": list(self.damping_Nms_rad), "k_floor_Nm_rad": self.k_floor_Nm_rad,
+                "rtol": self.rtol, "passivity": "on" if self.passivity else "off", "seed": self.seed,
+                "runs": sum(m.runs for row in self.bounds for m in row), "elapsed_s": round(self.elapsed_s, 3),
+                "steps": [{"label": step.label, "source": step.source, "area_decade_mNms_rad": round(self.area(i), 6),
+                           "boundary_Nm_rad": self.boundary(i),
+                           "unstable_Nm_rad": [m.unstable_Nm_rad for m in self.bounds[i]]}
+                          for i, step in enumerate(self.steps)]}
 
     def write_csv(self, path: Path) -> None:
-        """Every point of every step: the step's index and label, then the map's columns."""
+        """One row per step and B: the bracket of the boundary, the growth rate at its stable end, the runs."""
         with path.open("w", newline="") as f:
             w = csv.writer(f)
-            for i, (step, zmap) in enumerate(zip(self.steps, self.maps, strict=True)):
-                header, rows = zmap.rows()
-                if i == 0:
-                    w.writerow(["i_step", "step", *header])
-                w.writerows([i, step.label, *row] for row in rows)
+            w.writerow(["i_step", "step", "source", "B_Nms_rad", "K_max_Nm_rad", "K_unstable_Nm_rad",
+                        "growth_at_K_max_per_s", "runs"])
+            for i, step in enumerate(self.steps):
+                for b, m in zip(self.damping_Nms_rad, self.bounds[i], strict=True):
+                    w.writerow([i, step.label, step.source, repr(b), "" if m.stable_Nm_rad is None else
+                                repr(m.stable_Nm_rad), repr(m.unstable_Nm_rad), repr(m.growth_at_stable_per_s),
+                                m.runs])
 
 
-def run_effects(base: DeviceConfig, *, sources: tuple[str, ...] = DEFAULT_SOURCES, grid: Grid = EFFECTS_GRID,
-                probe: ProbeParams | None = None, passivity: bool = False, seed: int = 0, workers: int | None = None,
-                scheduler: str | None = None, progress: bool = False) -> EffectsResult:
-    """Sweep ``grid`` for every step of :func:`effect_steps` (see the module docstring).
+def run_effects(base: DeviceConfig, *, sources: tuple[str, ...] = DEFAULT_SOURCES,
+                damping_Nms_rad: tuple[float, ...] = EFFECTS_DAMPING, rtol: float = 0.03,
+                k_floor_Nm_rad: float = 0.01, probe: ProbeParams | None = None, passivity: bool = False,
+                seed: int = 0, workers: int | None = None, scheduler: str | None = None,
+                progress: bool = False) -> EffectsResult:
+    """Measure every step's boundary of :func:`effect_steps` (see the module docstring).
 
     Raises
     ------
     ConfigError
-        For an unknown source, a bad seed, worker count or scheduler.
+        For an unknown source, a bad seed, tolerance, floor, worker count or scheduler.
     """
     check_sweep(sources, seed)
+    checks.positive("rtol", rtol)
+    checks.positive("k_floor_Nm_rad", k_floor_Nm_rad)
     probe = probe or ProbeParams()
     steps = effect_steps(base, sources)
-    tasks = [t for i, step in enumerate(steps)
-             for t in grid_tasks(step.source, grid, step.config, i_source=i, probe=probe, passivity=passivity,
-                                 seed=seed)]
+    # every bisection starts at the ideal device's bound (the release probe's), the floor at least
+    start_k = np.maximum(ideal_boundary(base, np.asarray(damping_Nms_rad), probe.release_inertia_kgm2), k_floor_Nm_rad)
+    tasks = [_BoundaryTask(step=step, damping_Nms_rad=b, index=(i, j), k_start_Nm_rad=float(start_k[j]),
+                           k_floor_Nm_rad=k_floor_Nm_rad, rtol=rtol, probe=probe, passivity=passivity, seed=seed)
+             for i, step in enumerate(steps) for j, b in enumerate(damping_Nms_rad)]
     bar = Progress(len(tasks), "effects") if progress else None
     start = time.perf_counter()
-    points = run_tasks(run_point, tasks, workers=workers, scheduler=scheduler, progress=bar)
-    elapsed = time.perf_counter() - start
-    n = grid.n_k * grid.n_b
-    maps = [ZWidthMap(sources=(step.source,), grid=grid, passivity=passivity, seed=seed, probe=probe,
-                      points=points[i * n:(i + 1) * n], elapsed_s=elapsed) for i, step in enumerate(steps)]
-    return EffectsResult(steps=steps, maps=maps, grid=grid, elapsed_s=elapsed)
+    bounds = run_tasks(_boundary, tasks, workers=workers, scheduler=scheduler, progress=bar)
+    n = len(damping_Nms_rad)
+    return EffectsResult(steps=steps, damping_Nms_rad=tuple(damping_Nms_rad),
+                         bounds=[bounds[i * n:(i + 1) * n] for i in range(len(steps))], k_floor_Nm_rad=k_floor_Nm_rad,
+                         rtol=rtol, passivity=passivity, seed=seed, probe=probe,
+                         elapsed_s=time.perf_counter() - start)

@@ -55,25 +55,24 @@ def write_effects_figure(effects: EffectsResult, config: DeviceConfig, path: Pat
     the sources on the device itself (right), each with the ideal sampled-data bound dashed."""
     fig = Figure(figsize=(11.0, 4.8), layout="constrained")
     left, right = fig.subplots(1, 2, sharey=True)
-    k, b = effects.grid.stiffness(), effects.grid.damping()
-    fine = np.linspace(b[0], b[-1], 200)
-    bound = ideal_boundary(config, fine, effects.maps[0].probe.release_inertia_kgm2)
+    b = 1e3 * np.asarray(effects.damping_Nms_rad)
+    fine = np.linspace(effects.damping_Nms_rad[0], effects.damping_Nms_rad[-1], 200)
+    bound = ideal_boundary(config, fine, effects.probe.release_inertia_kgm2)
     shown = bound > 0
     chain = [i for i, s in enumerate(effects.steps) if s.source == "encoder"]
     swaps = [chain[-1], *(i for i in range(len(effects.steps)) if i not in chain)]
     for ax, which, heading in ((left, chain, "effects added one at a time (encoder difference)"),
                                (right, swaps, "velocity sources on the device itself")):
         ax.plot(1e3 * fine[shown], bound[shown], "--", color="tab:blue", lw=1.2, label="ideal sampled-data bound")
-        colors = [f"C{j}" for j in range(10)]
         for n, i in enumerate(which):
-            step, zmap = effects.steps[i], effects.maps[i]
-            edge = [np.nan if e is None else e for e in zmap.boundary(step.source)]
+            step = effects.steps[i]
+            edge = [np.nan if k is None else k for k in effects.boundary(i)]
             label = step.label if ax is left else step.source
-            # later steps drawn thinner on top, so identical boundaries stay visible
-            ax.plot(1e3 * b, edge, marker="os^vDP<>"[n % 8], ms=7 - 0.6 * n, lw=2.4 - 0.25 * n,
-                    color=colors[(n + 1) % 10], label=f"{label} (area {zmap.area(step.source):.2f})")
+            # later steps drawn thinner on top, so equal boundaries stay visible
+            ax.plot(b, edge, marker="os^vDP<>"[n % 8], ms=7 - 0.6 * n, lw=2.4 - 0.25 * n, color=f"C{(n + 1) % 10}",
+                    label=f"{label} (area {effects.area(i):.2f})")
         ax.set_yscale("log")
-        ax.set_ylim(k[0] / 1.5, k[-1] * 1.5)
+        ax.set_ylim(effects.k_floor_Nm_rad, None)
         ax.set_xlabel("wall damping B (mN m s/rad)")
         ax.set_title(heading, fontsize=10)
         ax.grid(True, which="both", alpha=0.3)

@@ -26,13 +26,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from estimation import checks
-from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.stability_theory import max_stable_stiffness, max_stiffness_at_rate
 from haptics.sweep import Progress, run_tasks
-from haptics.zwidth import ProbeParams, classify, ideal_device, run_probe
+from haptics.zwidth import MeasuredBound, ProbeParams, bisect_stiffness, classify, ideal_device, run_probe
 
-__all__ = ["CASES", "VALIDATION_PROBE", "MeasuredBound", "ValidationCase", "ValidationRow", "ideal_boundary",
+__all__ = ["CASES", "VALIDATION_PROBE", "ValidationCase", "ValidationRow", "ideal_boundary",
            "measure_max_stiffness", "release_plant", "run_validation", "validation_json", "validation_table"]
 
 
@@ -71,74 +70,21 @@ def ideal_boundary(config: DeviceConfig, damping_Nms_rad: NDArray[np.float64],
                                           period_s=config.simulation.tick_s, rtol=1e-6) for B in damping_Nms_rad])
 
 
-@dataclass(frozen=True)
-class MeasuredBound:
-    """A bisection's result: the largest K found stable and the smallest found unstable (N m/rad),
-    the decay rate measured at the former (1/s) and the loop runs it took."""
-
-    stable_Nm_rad: float
-    unstable_Nm_rad: float
-    growth_at_stable_per_s: float
-    runs: int
-
-
 def measure_max_stiffness(damping_Nms_rad: float, config: DeviceConfig, *, k_start_Nm_rad: float,
                           probe: ProbeParams = VALIDATION_PROBE, source: str = "encoder", rtol: float = 1e-3,
                           seed: int = 0) -> MeasuredBound:
-    """The release probe's largest stable K on ``config``, by bisection through the haptic loop.
-
-    From ``k_start_Nm_rad`` the K is doubled or halved until a stable and an unstable K bracket
-    the boundary, then the bracket is halved (geometrically) until ``unstable / stable - 1 <
-    rtol``. Assumes, as the theory has it, that the stable K form an interval from 0.
-
-    Raises
-    ------
-    ConfigError
-        For a start or tolerance that is not > 0, or no stable K down to 1e-6 of the start.
-    """
-    checks.positive("k_start_Nm_rad", k_start_Nm_rad)
-    checks.positive("rtol", rtol)
+    """The release probe's largest stable K on ``config``, by bisection through the haptic loop
+    (:func:`haptics.zwidth.bisect_stiffness`, down to 1e-6 of the start)."""
     rad_per_count = 2.0 * math.pi / config.encoder.counts_per_rev / config.mechanism.transmission_ratio
-    runs = 0
 
-    def verdict(k: float) -> tuple[bool, float]:
-        nonlocal runs
-        runs += 1
+    def is_stable(k: float) -> tuple[bool, float]:
         r = run_probe("release", source=source, stiffness_Nm_rad=k, damping_Nms_rad=damping_Nms_rad, config=config,
                       probe=probe, passivity=False, seed=seed)
         v = classify(r, probe, "release", rad_per_count)
         return v.stable, v.growth_per_s
 
-    k = k_start_Nm_rad
-    stable, growth = verdict(k)
-    if stable:
-        lo, g_lo, hi = k, growth, math.inf
-        while math.isinf(hi):
-            k *= 2.0
-            ok, g = verdict(k)
-            if ok:
-                lo, g_lo = k, g
-            else:
-                hi = k
-    else:
-        lo, g_lo, hi = 0.0, math.nan, k
-        while lo == 0.0:
-            k *= 0.5
-            if k < 1e-6 * k_start_Nm_rad:
-                raise ConfigError("k_start_Nm_rad", k_start_Nm_rad, "a start with a stable K at most 1e6 times below")
-            ok, g = verdict(k)
-            if ok:
-                lo, g_lo = k, g
-            else:
-                hi = k
-    while hi / lo - 1.0 >= rtol:
-        mid = math.sqrt(lo * hi)
-        ok, g = verdict(mid)
-        if ok:
-            lo, g_lo = mid, g
-        else:
-            hi = mid
-    return MeasuredBound(stable_Nm_rad=lo, unstable_Nm_rad=hi, growth_at_stable_per_s=g_lo, runs=runs)
+    return bisect_stiffness(is_stable, k_start_Nm_rad=k_start_Nm_rad, rtol=rtol,
+                            k_floor_Nm_rad=1e-6 * k_start_Nm_rad)
 
 
 @dataclass(frozen=True)

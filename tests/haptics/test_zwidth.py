@@ -5,7 +5,6 @@ command line."""
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 
@@ -14,7 +13,19 @@ import pytest
 from haptics.cli import main
 from haptics.scenarios import scenario
 from haptics.stability_theory import max_stable_stiffness, max_stiffness_at_rate
-from haptics.zwidth import PROBES, PointTask, ProbeParams, Verdict, classify, ideal_device, run_point, run_probe
+from haptics.zwidth import (
+    PROBES,
+    PointTask,
+    ProbeParams,
+    Verdict,
+    classify,
+    ideal_device,
+    idealise,
+    run_point,
+    run_probe,
+)
+from haptics.zwidth_effects import run_effects
+from haptics.zwidth_figures import write_effects_figure
 from haptics.zwidth_validation import VALIDATION_PROBE, measure_max_stiffness
 
 #: Inertia at the handle of the default knob: rotor 1.03e-6 + handle 0.2e-6 kg m^2.
@@ -125,23 +136,22 @@ def test_command_line_sweep_writes_map_points_and_summary(tmp_path, capsys):
     assert summary == json.loads((out / "summary.json").read_text())
 
 
-def test_effects_experiment_adds_one_effect_at_a_time(tmp_path, capsys):
-    out = tmp_path / "e"
-    code = main(["zwidth", "--effects", "--velocity", "current", "--grid", "0.3:3:2,0.001:0.003:2", "--duration",
-                 "0.2", "--workers", "1", "--out", str(out), "--json"])
-    assert code == 0
-    summary = json.loads(capsys.readouterr().out)
-    assert [s["source"] for s in summary["steps"]] == ["encoder"] * 6 + ["current"]
-    assert summary["points"] == 7 * 4 and summary == json.loads((out / "effects.json").read_text())
-    assert (out / "effects.png").stat().st_size > 10_000
-    with (out / "effects.csv").open() as f:
-        rows = list(csv.DictReader(f))
-    assert len(rows) == 7 * 4
-    by_step = [[r for r in rows if r["i_step"] == str(i)] for i in range(7)]
-    # the sensors' step (4) changes nothing for the encoder difference: the same points to the bit
+def test_effects_experiment_adds_one_effect_at_a_time(tmp_path):
+    result = run_effects(DEFAULT, sources=("current",), damping_Nms_rad=(0.002,), rtol=0.3,
+                         probe=ProbeParams(duration_s=0.2), workers=1)
+    assert [s.source for s in result.steps] == ["encoder"] * 6 + ["current"]
+    assert result.steps[5].config == DEFAULT and result.steps[0].config == idealise(DEFAULT)
+    for i in range(len(result.steps)):
+        (m,) = result.bounds[i]
+        assert m.stable_Nm_rad is not None and m.stable_Nm_rad < m.unstable_Nm_rad <= 1.3 * m.stable_Nm_rad
+    # the sensors' step (4) changes nothing for the encoder difference: the same boundary to the bit
     # as the inductance step (3), though each step's points draw their own noise
-    columns = [c for c in rows[0] if c not in ("i_step", "step")]
-    assert [[r[c] for c in columns] for r in by_step[4]] == [[r[c] for c in columns] for r in by_step[3]]
+    assert result.bounds[4] == result.bounds[3]
+    assert result.table().count("\n") == 7 + 1
+    result.write_csv(tmp_path / "effects.csv")
+    assert len((tmp_path / "effects.csv").read_text().splitlines()) == 7 + 1
+    write_effects_figure(result, DEFAULT, tmp_path / "effects.png")
+    assert (tmp_path / "effects.png").stat().st_size > 10_000
 
 
 @pytest.mark.parametrize(("args", "message"), [
@@ -152,6 +162,7 @@ def test_effects_experiment_adds_one_effect_at_a_time(tmp_path, capsys):
     (["--workers", "0"], "haptics: error: workers = 0: expected an integer >= 1"),
     (["--scheduler", "nohost:1"], "haptics: error: scheduler = 'nohost:1': expected an address tcp://HOST:PORT"),
     (["--effects", "--ideal", "1e-4"], "haptics: error: ideal = 0.0001: expected no --ideal with --effects"),
+    (["--effects"], "haptics: error: grid = '0.3:3:2,0:0.002:2': expected no --grid with --effects"),
 ])
 def test_bad_input_is_one_line_and_status_2(tmp_path, capsys, args, message):
     code = main(["zwidth", "--grid", "0.3:3:2,0:0.002:2", "--out", str(tmp_path / "z"), *args])
