@@ -28,6 +28,12 @@ from the discrete Riccati equation), in predict-correct form:
 
     p = Phi x + Gamma u,      x = p + G (z - H p)
 
+written out on the model's structure: theta enters only itself, tau_L and v_d are random walks, and
+v_d enters the electrical equation as V does, so its column of Phi is Gamma and the prediction takes
+``Gamma (u + v_d)`` at once; the adapted resistance's part of ``u`` (below), ``Gamma (R_0 - R_hat)
+i_hat``, is folded into the current's column of the coefficients whenever R_hat changes. That is the
+same filter to within rounding (about 1e-13 of the speed), in 12 + 10 multiplications a tick.
+
 Why the voltage and not the measured current drives it: the torque ``K i`` the current carries is
 known far better from the voltage than from the Hall sensor, ``s_V / R`` = 2.6 mA against
 s_i = 19 mA rms, and a current taken as input would put the sensor's 19 mA through the bare
@@ -56,8 +62,9 @@ the current sensor's noise as a fit of V on i would be; what is left of that bia
 regressor's own noise variance ``s_b^2 = s_V^2 + K^2 delta^2 / (24 T^2)`` (the voltage reading
 and the central difference of two independent quantisations), is taken out of the sum of its
 squares (never below zero), the classical errors-in-variables correction. An exponentially weighted least-squares fit
-(forgetting time ``adapt_time_s``; the sums are accumulated every tick and solved every
-:data:`ADAPT_TICKS` ticks, with a ridge of :data:`RIDGE_V2_S` V^2 s pulling the slope to 1/R_0,
+(forgetting time ``adapt_time_s``; each tick's V, i and angle are kept, and every
+:data:`ADAPT_TICKS` ticks the block's points are summed, in tick order, and the fit solved;
+with a ridge of :data:`RIDGE_V2_S` V^2 s pulling the slope to 1/R_0,
 so that a constant current, a line through one point, leaves R at R_0) gives
 ``R_hat = 1 / slope``, clipped to [0.5, 2] R_0. The model takes it as a known input,
 ``u = V + (R_0 - R_hat) i_hat`` (i_hat the
@@ -83,6 +90,8 @@ __all__ = ["ADAPT_TICKS", "RIDGE_V2_S", "Fused", "FusedParams"]
 
 #: The resistance's least squares is solved once every this many ticks.
 ADAPT_TICKS = 10
+#: Index in the ring of samples (V, i, theta per slot) of the last slot of a block.
+_RING_LAST = 3 * (ADAPT_TICKS + 1)
 #: Ridge on the fitted slope, V^2 s: as much weight as 1 s of a voltage across R varying by 0.1 V rms.
 RIDGE_V2_S = 1e-2
 
@@ -155,9 +164,9 @@ class Fused(Estimator):
         self.params = p = params or FusedParams()
         phi, g, q, h, r = model(setup, p)
         gain = steady_gain(phi, h, q, r)
-        # rows 0-2 of Phi (columns 1-4: theta enters only itself) and of Gamma; rows 3-4 are the
-        # random walks, Phi's identity
-        self._phi = tuple(phi[:3, 1:].ravel().tolist()) + tuple(g[:3].tolist())
+        # rows 0-2 of Phi, columns 1-3 (theta enters only itself; v_d enters the electrical equation
+        # as V does, so its column is Gamma's) and of Gamma; rows 3-4 are the random walks, Phi's identity
+        self._phi_gamma = tuple(phi[:3, 1:4].ravel().tolist() + g[:3].tolist())
         self._gain = tuple(gain.ravel().tolist())
         self._delta = setup.rad_per_count
         self._K, self._R0 = setup.torque_constant_NmA, setup.resistance_ohm
@@ -172,13 +181,12 @@ class Fused(Estimator):
     def reset(self) -> None:
         self._x0 = self._x1 = self._x2 = self._x3 = self._x4 = 0.0
         self._started = False
-        self.resistance_ohm = self._R0
-        self._dr = 0.0  # R_0 - R_hat
-        self._left = ADAPT_TICKS  # ticks until the next solve
-        # the previous tick's V, i and the angle before it; this block's sums of b, b^2, i, b i;
+        self._set_resistance(self._R0)
+        # the block's samples, (V, i, theta) per slot: slots 0 and 1 the two ticks before the block,
+        # slots 2 .. ADAPT_TICKS + 1 its ticks; the next sample's index in it
+        self._ring = [0.0] * (_RING_LAST + 3)
+        self._slot = 6
         # the weighted totals of n, b, b^2, i, b i
-        self._v1 = self._i1 = self._theta2 = self._theta1 = 0.0
-        self._bb = self._bbb = self._bi = self._bbi = 0.0
         self._n = self._sb = self._sbb = self._si = self._sbi = 0.0
 
     def update(self, sample: Sample) -> float:
@@ -190,17 +198,23 @@ class Fused(Estimator):
             self._started = True
             self._x0, self._x1, self._x2 = theta, 0.0, i
             self._x3, self._x4 = self._K * i, self._R0 * i - v
-            self._v1, self._i1, self._theta1, self._theta2 = v, i, theta, theta
+            # slot 1, the tick before the block, is this one; slot 0 holds its angle too
+            ring = self._ring
+            ring[2] = theta
+            ring[3], ring[4], ring[5] = v, i, theta
             return 0.0
-        (f01, f02, f03, f04, f11, f12, f13, f14, f21, f22, f23, f24, g0, g1, g2) = self._phi
+        (f01, f02, f03, f11, f12, f13, f21, f22, f23, g0, g1, g2) = self._coef
         (k00, k01, k10, k11, k20, k21, k30, k31, k40, k41) = self._gain
-        x1, x2, x3, x4 = self._x1, self._x2, self._x3, self._x4
-        # u = V + (R_0 - R_hat) i_hat
-        u = v + self._dr * x2
-        # p = Phi x + Gamma u
-        p0 = self._x0 + f01 * x1 + f02 * x2 + f03 * x3 + f04 * x4 + g0 * u
-        p1 = f11 * x1 + f12 * x2 + f13 * x3 + f14 * x4 + g1 * u
-        p2 = f21 * x1 + f22 * x2 + f23 * x3 + f24 * x4 + g2 * u
+        x1 = self._x1
+        x2 = self._x2
+        x3 = self._x3
+        x4 = self._x4
+        # p = Phi x + Gamma u, u = V + (R_0 - R_hat) i_hat: Gamma (R_0 - R_hat) is in the current's
+        # column of the coefficients, and v_d's column is Gamma: Gamma (V + v_d) at once
+        u = v + x4
+        p0 = self._x0 + f01 * x1 + f02 * x2 + f03 * x3 + g0 * u
+        p1 = f11 * x1 + f12 * x2 + f13 * x3 + g1 * u
+        p2 = f21 * x1 + f22 * x2 + f23 * x3 + g2 * u
         # x = p + G (z - H p)
         e0 = theta - p0
         e1 = i - p2
@@ -210,29 +224,41 @@ class Fused(Estimator):
         self._x3 = x3 + k30 * e0 + k31 * e1
         self._x4 = x4 + k40 * e0 + k41 * e1
         if self._adapt:
-            # the previous sample's point: b = V - K (theta[k] - theta[k-2]) / 2T, x = i
-            b = self._v1 - self._K_over_2T * (theta - self._theta2)
-            x = self._i1
-            self._bb += b
-            self._bbb += b * b
-            self._bi += x
-            self._bbi += b * x
-            self._v1, self._i1, self._theta2, self._theta1 = v, i, self._theta1, theta
-            self._left -= 1
-            if not self._left:
+            # kept for the block's fit, solved when the block is full
+            ring = self._ring
+            j = self._slot
+            ring[j] = v
+            ring[j + 1] = i
+            ring[j + 2] = theta
+            if j == _RING_LAST:
                 self._adapt_resistance()
+            else:
+                self._slot = j + 3
         return w
 
     def _adapt_resistance(self) -> None:
-        self._left = ADAPT_TICKS
+        ring = self._ring
+        # this block's points, tick k's at slot k + 1 of the ring: b = V[k-1] - K (theta[k] - theta[k-2]) / 2T
+        # and x = i[k-1], and their sums of b, b^2, x, b x
+        k_over_2t = self._K_over_2T
+        bb = bbb = bi = bbi = 0.0
+        for j in range(6, _RING_LAST + 3, 3):
+            b = ring[j - 3] - k_over_2t * (ring[j + 2] - ring[j - 4])
+            x = ring[j - 2]
+            bb += b
+            bbb += b * b
+            bi += x
+            bbi += b * x
+        # the block's last two ticks are the next one's first two slots
+        ring[0], ring[1], ring[2], ring[3], ring[4], ring[5] = ring[_RING_LAST - 3:]
+        self._slot = 6
         d = self._decay
         # weighted sums: S = d S + this block's
         self._n = n = d * self._n + ADAPT_TICKS
-        self._sb = sb = d * self._sb + self._bb
-        self._sbb = sbb = d * self._sbb + self._bbb
-        self._si = si = d * self._si + self._bi
-        self._sbi = sbi = d * self._sbi + self._bbi
-        self._bb = self._bbb = self._bi = self._bbi = 0.0
+        self._sb = sb = d * self._sb + bb
+        self._sbb = sbb = d * self._sbb + bbb
+        self._si = si = d * self._si + bi
+        self._sbi = sbi = d * self._sbi + bbi
         # slope of x = s b + i_0 with a ridge rho pulling it to 1/R_0, the regressor's noise n s_b^2
         # taken out of its centred sum of squares (never below zero):
         # s = (Sbi - Sb Si / n + rho / R_0) / (max(Sbb - Sb^2 / n - n s_b^2, 0) + rho)
@@ -241,5 +267,12 @@ class Fused(Estimator):
         slope = (sbi - sb * si / n + rho / self._R0) / ((spread if spread > 0.0 else 0.0) + rho)
         low, high = 0.5 * self._R0, 2.0 * self._R0
         r = 1.0 / slope if slope > 0.0 else high
-        self.resistance_ohm = r = low if r < low else (high if r > high else r)
-        self._dr = self._R0 - r
+        self._set_resistance(low if r < low else (high if r > high else r))
+
+    def _set_resistance(self, r: float) -> None:
+        """Take ``R_hat = r``: the input's ``Gamma (R_0 - R_hat) i_hat`` joins the current's column of
+        the prediction's coefficients (rows 0-2 of ``Phi``'s columns 1-3, then ``Gamma``)."""
+        self.resistance_ohm = r
+        dr = self._R0 - r
+        (f01, f02, f03, f11, f12, f13, f21, f22, f23, g0, g1, g2) = self._phi_gamma
+        self._coef = (f01, f02 + g0 * dr, f03, f11, f12 + g1 * dr, f13, f21, f22 + g2 * dr, f23, g0, g1, g2)

@@ -174,3 +174,56 @@ def test_fused_tracks_a_fast_sinusoid_without_delay():
     s = slice(300, n)
     assert abs(delay_s(fused[s], truth[s], DT)) < DT
     assert np.sqrt(np.mean((fused[s] - truth[s]) ** 2)) < 0.5 * np.sqrt(np.mean((fd[s] - truth[s]) ** 2))
+
+
+def fused_reference(setup, params, block) -> tuple[np.ndarray, float]:
+    """The fused filter as its docstring writes it, in numpy matrices: ``u = V + (R_0 - R_hat) i_hat``,
+    ``p = Phi x + Gamma u``, ``x = p + G (z - H p)``; the resistance from each tick's point
+    ``b = V[k-1] - K (theta[k] - theta[k-2]) / 2T``, ``x = i[k-1]``, fitted every ADAPT_TICKS points."""
+    from estimation.fused import ADAPT_TICKS, RIDGE_V2_S, model
+    from estimation.linalg import steady_gain
+
+    phi, g, q, h, r = model(setup, params)
+    gain = steady_gain(phi, h, q, r)
+    dt, k_t, r0 = setup.dt_s, setup.torque_constant_NmA, setup.resistance_ohm
+    theta = block.counts * setup.rad_per_count
+    volts, amps = block.voltage_V, block.current_A
+    decay = math.exp(-ADAPT_TICKS * dt / params.adapt_time_s)
+    var_b = params.voltage_noise_V**2 + (k_t * setup.rad_per_count / dt) ** 2 / 24
+    x = np.array([theta[0], 0.0, amps[0], k_t * amps[0], r0 * amps[0] - volts[0]])
+    r_hat, totals, points = r0, np.zeros(5), []
+    out = [0.0]
+    for k in range(1, len(block)):
+        p = phi @ x + g * (volts[k] + (r0 - r_hat) * x[2])
+        x = p + gain @ (np.array([theta[k], amps[k]]) - h @ p)
+        out.append(x[1])
+        if not params.adapt_resistance:
+            continue
+        b = volts[k - 1] - k_t * (theta[k] - theta[max(k - 2, 0)]) / (2 * dt)
+        points.append((b, amps[k - 1]))
+        if len(points) == ADAPT_TICKS:
+            bs, xs = np.array(points).T
+            totals = decay * totals + [ADAPT_TICKS, bs.sum(), (bs * bs).sum(), xs.sum(), (bs * xs).sum()]
+            n, sb, sbb, si, sbi = totals
+            rho = RIDGE_V2_S / dt
+            slope = (sbi - sb * si / n + rho / r0) / (max(sbb - sb * sb / n - n * var_b, 0.0) + rho)
+            r_hat = float(np.clip(1 / slope if slope > 0 else 2 * r0, 0.5 * r0, 2 * r0))
+            points = []
+    return np.array(out), r_hat
+
+
+@pytest.mark.parametrize(("factor", "adapt"), [(1.2, True), (1.0, False)])
+def test_fused_update_is_its_equations_in_matrix_form(swing_run, factor, adapt):
+    """The written-out update (Phi's structure used, R_hat folded into the coefficients, the block
+    sums formed at the solve) against the matrix form, on the swing with R believed right or 20 %
+    high: the speeds agree to rounding, measured at most 1.25e-11 rad/s of speeds up to 9 rad/s (a
+    misplaced coefficient or sample would part them by far more), and the adapted R, measured equal
+    (bound 1e-9: numpy may add the block's ten points in another order)."""
+    cfg, block, _ = swing_run
+    setup = dataclasses.replace(cfg.estimator_setup(), resistance_ohm=factor * cfg.motor.resistance_ohm)
+    params = FusedParams(adapt_resistance=adapt)
+    est = make_estimator("fused", setup, params)
+    w = est.estimate(block)
+    w_ref, r_ref = fused_reference(setup, params, block)
+    np.testing.assert_allclose(w, w_ref, rtol=0, atol=1e-9)
+    assert est.resistance_ohm == pytest.approx(r_ref, rel=1e-9)
