@@ -18,13 +18,14 @@ Substeps. They are the world's time step: pymunk's semi-implicit Euler and its c
 are first order in ``h``, so each doubling about halves the world's error; a puck pushed 2.5 cm
 and released ends 0.48 mm from where 32 substeps put it with 1 substep, 0.27 mm with 2, 0.12 mm
 with 4 (``test_the_worlds_error_falls_with_the_substeps_to_first_order``). Each substep costs
-about 8 us of the tick (a pymunk step and three queries of the proxy). Default: 2 substeps of
-0.5 ms, half the error of one for 8 us; the world side's stability does not bind (below).
+about 8 us of the tick (a pymunk step, and the proxy's force and state through pymunk's Python
+properties). Default: 2 substeps of 0.5 ms, half the error of one for 8 us; the world side's
+stability does not bind (below).
 
-Per substep the coupling asks pymunk three things (the proxy's velocity, its force set, the
-step) and reads the proxy's position after the step, which is where the next substep, or the
-next tick, starts: the world is stepped only here, so the position at a tick's start is the
-one the last tick ended at. The force is set through the property's own setter
+Per substep the coupling reads the proxy's velocity, sets its force, steps the space and reads
+the proxy's position after the step, which is where the next substep, or the next tick,
+starts: the world is stepped only here, so the position at a tick's start is the one the last
+tick ended at. The force is set through the property's own setter
 (``pymunk.Body.force.fset``): an assignment to a pymunk body's attribute first goes through a
 Python ``__setattr__`` (there for type checkers), half the cost of the set.
 

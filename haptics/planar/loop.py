@@ -281,7 +281,8 @@ class PlanarLoop:
         (t_c, q0_c, q1_c, x_c, y_c, vx_c, vy_c, px_c, py_c, fx_c, fy_c, ts0_c, ts1_c, tau0_c, tau1_c, cmd0_c, cmd1_c,
          a0_c, a1_c, e0_c, e1_c, ep_c, diss_c, depth_m_c, depth_rad_c, i0_c, i1_c, v0_c, v1_c, edge0_c, edge1_c) = (
             cols[name] for name in COLUMNS)
-        tq0_c, tq1_c, tw0_c, tw1_c, et_c = (cols[name] for name in names[len(COLUMNS):])
+        tq0_c, tq1_c, tw0_c, tw1_c, et_c = (cols[name] for name in ("true_q0_rad", "true_q1_rad", "true_speed0_rad_s",
+                                                                     "true_speed1_rad_s", "energy_true_J"))
         counts0_c, counts1_c = counts_cols
         true_angle, true_speed = device.true_motor_angle, device.true_motor_speed
         command = [0.0, 0.0]
@@ -292,9 +293,9 @@ class PlanarLoop:
         overran = False
 
         gc_was_enabled = gc.isenabled()
-        # no collection inside the ticks; none before them either (it would only cost time, 10 ms and
-        # more with a large heap): what exists now is frozen, so a collection forced during the run
-        # stays short, and is collected as usual after it
+        # no collection inside the ticks, and none before them (it would only cost time: 14 ms a run
+        # with this package's imports); what exists is frozen, so a collection forced during the run
+        # stays short, and the collector takes it up again after the run
         gc.freeze()
         gc.disable()
         try:
