@@ -104,6 +104,8 @@ class Foaw(Estimator):
         self._n_max = n_max
         self._size = size
         self._best = p.fit == "best"
+        # samples held from which the end-fit's fast path runs (the best-fit never takes it)
+        self._steady = n_max + 1 if self._best else n_max
         self._scale = setup.rad_per_count / setup.dt_s
         # the last N + 1 counts, written twice (at pos and pos + N + 1) so that the sample n
         # ticks back is buf[pos + N + 1 - n], with no wrap-around
@@ -137,13 +139,14 @@ class Foaw(Estimator):
         buf[top] = c
         self._pos = pos + 1 if pos < self._n_max else 0
         m = self._seen  # samples before this one
-        if m < self._n_max:
+        if m < self._steady:
             if not m:
                 self._seen = 1
                 return 0.0
-            self._seen = m + 1
-        if self._best:
-            return self._fit_best(c, top, m)
+            if m < self._n_max:
+                self._seen = m + 1
+            if self._best:
+                return self._fit_best(c, top, m)
         # n = 1: b_1 = (y[k] - y[k-1]) / T, always accepted; times Q L
         ql = self._ql
         b = (c - buf[top - 1]) * ql
