@@ -16,9 +16,13 @@ The machine is shared and noisy, so no absolute time is trusted on its own: tria
 and of an estimator are interleaved (floor, estimator, floor, estimator, ...), so drift in the
 machine's load hits both equally; each trial's ratio is taken against its own neighbouring floor
 block, and the table reports medians over trials (median ns per call of each, and the median of
-the per-trial ratios). The garbage collector is disabled inside each timed block only. Each
-estimator is reset outside the timed blocks. Every timed target gets its own copy of the loop's
-code object, so the interpreter's call-site specialisation is never shared between targets.
+the per-trial ratios). Blocks are short (500 calls, 0.1-1 ms): on a loaded machine a block as long
+as a scheduler's time slice is often preempted, and then a slow estimator's longer blocks are hit
+more often than the reference's (seen: 2000-call blocks of ``fused``, 4 ms, came out 1.9 or 3.9 us
+per call, trial by trial, while 500-call blocks gave 1.9 throughout). The garbage collector is
+disabled inside each timed block only. Each estimator is reset outside the timed blocks. Every
+timed target gets its own copy of the loop's code object, so the interpreter's call-site
+specialisation is never shared between targets.
 
 The column ``x encoder`` is each estimator's per-trial time over the encoder finite difference's
 ("encoder") in the same trial round, median over trials; the goal is that every estimator's
@@ -30,7 +34,7 @@ Run
 
     .venv/bin/python benchmarks/bench_estimators.py            # table
     .venv/bin/python benchmarks/bench_estimators.py --json     # one JSON object
-    .venv/bin/python benchmarks/bench_estimators.py --trials 500 --samples 4000
+    .venv/bin/python benchmarks/bench_estimators.py --trials 1000 --samples 1000
 
 It takes a few seconds.
 """
@@ -165,8 +169,8 @@ def report(result: dict[str, Any]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("--trials", type=int, default=300, help="timed trials per estimator (default 300)")
-    parser.add_argument("--samples", type=int, default=2000, help="samples per timed block (default 2000)")
+    parser.add_argument("--trials", type=int, default=600, help="timed trials per estimator (default 600)")
+    parser.add_argument("--samples", type=int, default=500, help="samples per timed block (default 500)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the sample noise (default 0)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     args = parser.parse_args(argv)
