@@ -3,7 +3,8 @@
 What it measures
 ----------------
 The points are those of ``haptics zwidth`` (:func:`haptics.zwidth.run_point`: two probes of
-``--duration`` s each on the wall scene's device, passivity off) on a grid of ``--points`` points
+``--duration`` s each on the wall scene's device, passivity off, and a probe run again with
+noiseless sensors where its oscillation may be noise-driven) on a grid of ``--points`` points
 (``encoder`` and ``current`` sources, K log-spaced, B linear), run by
 :func:`haptics.sweep.run_tasks` with ``workers=1`` (in this process) and ``workers=2`` (a forked
 process pool, its start-up included: it is part of what a sweep costs).

@@ -71,12 +71,11 @@ def write_effects_figure(effects: EffectsResult, config: DeviceConfig, path: Pat
             # later steps drawn thinner on top, so equal boundaries stay visible
             ax.plot(b, edge, marker="os^vDP<>"[n % 8], ms=7 - 0.6 * n, lw=2.4 - 0.25 * n, color=f"C{(n + 1) % 10}",
                     label=f"{label} (area {effects.area(i):.2f})")
-        ax.set_yscale("log")
-        ax.set_ylim(effects.k_floor_Nm_rad, None)
+        ax.set_ylim(0.0, None)  # linear: the effects are tens of per cent
         ax.set_xlabel("wall damping B (mN m s/rad)")
         ax.set_title(heading, fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(loc="lower right", fontsize=7)
+        ax.legend(loc="upper left", fontsize=7)
     left.set_ylabel("largest stable wall stiffness K_max (N m/rad)")
     if title:
         fig.suptitle(title)
