@@ -110,6 +110,7 @@ class Foaw(Estimator):
         # the last N + 1 counts, written twice (at pos and pos + N + 1) so that the sample n
         # ticks back is buf[pos + N + 1 - n], with no wrap-around
         self._buf = [0] * (2 * size)
+        self._next = [*range(1, size), 0]  # the slot after each slot
         # end-fit: nb = P / Q, L = lcm(1..N); slopes and bounds times Q L are integers; per number m
         # of earlier samples, the windows n = 2..m as (n, Q L / n, P L / n)
         big_p, big_q = Fraction(p.noise_bound_counts).as_integer_ratio()
@@ -137,7 +138,7 @@ class Foaw(Estimator):
         top = pos + self._size
         buf[pos] = c
         buf[top] = c
-        self._pos = pos + 1 if pos < self._n_max else 0
+        self._pos = self._next[pos]
         m = self._seen  # samples before this one
         if m < self._steady:
             if not m:
