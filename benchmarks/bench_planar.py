@@ -41,7 +41,7 @@ Run
 ---
 ::
 
-    .venv/bin/python benchmarks/bench_planar.py            # about 45 s
+    .venv/bin/python benchmarks/bench_planar.py            # about 35 s
     .venv/bin/python benchmarks/bench_planar.py --json --trials 5 --duration 2
 """
 
