@@ -51,7 +51,8 @@ quantisation but no longer bounds the motion (it slews on faster accelerations).
 
 Default ``C``: the bench device's acceleration bound under its current drive,
 ``K I_max / J = 23.4 mN m/A x 3 A / 1.23e-6 kg m^2 = 5.7e4 rad/s^2`` (rotor and handle, no hand),
-rounded up to 6e4 rad/s^2. The velocity experiment's 2 V sinusoids reach about 5.6e3 rad/s^2.
+rounded up to 6e4 rad/s^2. The velocity experiment's 2 V sinusoid at 20 Hz reaches 8.6e3 rad/s^2
+(the true speed's largest change in a tick), at 5 Hz 2.6e3.
 At the first sample ``z0 = f[0]``, ``z1 = 0`` and the output is 0.
 """
 
