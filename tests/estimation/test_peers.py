@@ -391,7 +391,7 @@ def test_levant_is_the_implicit_euler_step_of_its_equations(setup, noisy_block, 
 
 def test_levant_rejects_a_jump_beyond_its_bound(setup):
     """A one-tick encoder glitch of 200 counts (0.31 rad) is far beyond what C = 6e4 rad/s^2 allows
-    in a tick (alpha T^2 = 42 counts): the finite difference jumps by 300 rad/s and back, the
+    in a tick (alpha T^2 = 43 counts): the finite difference jumps by 307 rad/s and back, the
     differentiator's estimate by alpha T = 66 rad/s per tick at most."""
     counts = np.full(200, 5000)
     counts[100] += 200
