@@ -220,10 +220,10 @@ def scene_variants(name: str, duration: float, seed: int) -> list[Variant]:
         return t1 - t0, len(rec.states), None
 
     # the replays drive the plant and the world through exactly what the loop did
-    dev_rec = record(loop, lambda: device_alone())
+    dev_rec = record(loop, device_alone)
     dev_same = len(dev_rec.ctrl) == len(rec.ctrl) and all(np.array_equal(a, b) for a, b in
                                                           zip(dev_rec.ctrl, rec.ctrl, strict=True))
-    coupling_rec = record(loop, lambda: coupling_alone())
+    coupling_rec = record(loop, coupling_alone)
     variants.append(Variant(name, "device alone", device_alone, _floor(name, loop, rec, True, False),
                             len(rec.commands), replay_matches=dev_same))
     variants.append(Variant(name, "coupling alone", coupling_alone, _floor(name, loop, rec, False, True),
