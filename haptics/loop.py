@@ -342,8 +342,9 @@ class HapticLoop:
         overran = False
 
         gc_was_enabled = gc.isenabled()
-        gc.collect()
-        gc.freeze()  # what exists now is never scanned again: later collections stay short
+        # no collection inside the ticks, and none before them (10-20 ms a run for nothing): what
+        # exists is frozen, so a collection forced during the run stays short; unfrozen after it
+        gc.freeze()
         gc.disable()
         try:
             # last before the first tick: a board starts streaming at its restart
