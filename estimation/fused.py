@@ -104,10 +104,7 @@ class FusedParams:
     ----------
     load_noise_Nm2_s:
         S_L, spectral density of the load torque's random walk, N^2 m^2 / s: larger follows a
-        load-driven speed change faster and lets more encoder quantisation through. The default
-        suits a hand on the handle (the loop's scenes: rms error 0.107 rad/s on ``wall``, 0.119
-        on ``damper``, against 0.341 and 0.359 at 1e-6); 1e-6 suits slow, steady speeds (0.125
-        rad/s of noise at 0.25 rev/s, against 0.21) at 0.84 ms of delay on a load swing.
+        load-driven speed change faster and lets more encoder quantisation through.
     offset_noise_V2_s:
         S_v, spectral density of the voltage disturbance's random walk, V^2 / s.
     current_noise_A, voltage_noise_V:
@@ -119,7 +116,7 @@ class FusedParams:
         Forgetting time of the adaptation's least squares (> 0).
     """
 
-    load_noise_Nm2_s: float = 1e-4
+    load_noise_Nm2_s: float = 1e-6
     offset_noise_V2_s: float = 1e-4
     current_noise_A: float = 0.019
     voltage_noise_V: float = 0.0061
