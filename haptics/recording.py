@@ -35,6 +35,11 @@ Properties: ``config`` (every device parameter, ``section.key``), ``estimator_se
 estimators believed: tick, counts per rev, motor constants, inertia), ``run`` (scene, velocity
 source, estimators, passivity, seed); over a link, ``link`` at the end: the link's counters
 (frames, CRC errors, gaps, frames lost, timeouts, disconnects, ...) and latency.
+
+The machinery is :class:`BlockRecorder`'s: the stream and its properties, the blocks and their
+parts, the flush and the sidecar, the events; a recorder adds its entities (:class:`Recorder`,
+the rotary device's above; :class:`haptics.planar.recording.PlanarRecorder`, the pantograph's in
+2-D). Its :class:`Layout` says which per-tick entities it writes, for :mod:`haptics.replay`.
 """
 
 from __future__ import annotations
@@ -43,22 +48,27 @@ import dataclasses
 import math
 import os
 import warnings
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+from numpy.typing import NDArray
 
 from estimation import checks
 from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
+from haptics.contacts import ContactEvent, ContactTracker
 from haptics.link_stats import LINK_COLUMNS, LinkStats
 from haptics.safety import Fault
 
-__all__ = ["APPLICATION_ID", "SIGNALS", "Recorder", "RecordingParams", "blueprint", "sidecar_path"]
+__all__ = ["APPLICATION_ID", "ROTARY", "SIGNALS", "BlockRecorder", "Layout", "Recorder", "RecordingParams", "blueprint",
+           "sidecar_path", "time_panel"]
 
 APPLICATION_ID = "haptics"
 
@@ -70,6 +80,35 @@ SIGNALS: dict[str, tuple[str, ...]] = {
     "signals/state": ("alpha_Nms_rad", "contact_depth_rad", "fault", "command"),
     "samples": ("t_s", "counts", "current_A", "voltage_V", "edge_t_s"),
 }
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The per-tick entities of a recording, one row per tick each.
+
+    Attributes
+    ----------
+    signals:
+        Scalar entities and the columns each carries, in order (the raw samples among them).
+    speeds:
+        Per axis, the entity of the true speed and every estimator's (rad/s at the joint).
+    samples:
+        Per axis, the entity of the raw samples (``t_s``, counts, current, voltage, edge time),
+        among :attr:`signals`.
+    """
+
+    signals: Mapping[str, tuple[str, ...]]
+    speeds: tuple[str, ...]
+    samples: tuple[str, ...]
+
+    @property
+    def per_tick(self) -> tuple[str, ...]:
+        """Every entity with one row per tick."""
+        return (*self.signals, *self.speeds)
+
+
+#: The rotary device's recording.
+ROTARY = Layout(SIGNALS, speeds=("signals/speed",), samples=("samples",))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -104,11 +143,15 @@ class RecordingParams:
         checks.integer_at_least("pose_every", self.pose_every, 1)
 
 
+def time_panel(ticks: tuple[int, int] | None = None) -> rrb.TimePanel:
+    """The time panel on the tick timeline; with ``ticks``, paused with that range selected."""
+    return rrb.TimePanel(timeline="tick") if ticks is None else rrb.TimePanel(
+        timeline="tick", play_state="paused", time_selection=rrb.components.AbsoluteTimeRange(*ticks))
+
+
 def blueprint(ticks: tuple[int, int] | None = None) -> rrb.Blueprint:
     """The layout of a recording: the speed, torque, energy, angle and state plots beside the 3D
     view of the device and the event log; with ``ticks``, the time panel selects that range."""
-    panel = rrb.TimePanel(timeline="tick") if ticks is None else rrb.TimePanel(
-        timeline="tick", play_state="paused", time_selection=rrb.components.AbsoluteTimeRange(*ticks))
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
@@ -124,7 +167,7 @@ def blueprint(ticks: tuple[int, int] | None = None) -> rrb.Blueprint:
             ),
             column_shares=[3, 2],
         ),
-        panel,
+        time_panel(ticks),
     )
 
 
@@ -148,20 +191,36 @@ def _quat_xyzw(wxyz: np.ndarray) -> list[float]:
     return [x, y, z, w]
 
 
-class Recorder:
-    """Sends one run's columns to a ``.rrd`` file (see the module docstring).
+class BlockRecorder(ABC):
+    """Sends one run's columns to a ``.rrd`` file in blocks (see the module docstring).
 
     The loop calls :meth:`start` with its columns, :meth:`tick` after every tick and
-    :meth:`finish` at the end, whatever the end.
+    :meth:`finish` at the end, whatever the end. A subclass names its :attr:`layout`, sends its
+    static content (:meth:`_send_static`) and its own parts of a block (:meth:`_parts`,
+    :meth:`_send_entity`), and words its contact events (:meth:`_contact_row`); the scalar
+    signals of its layout, the events, a link's columns and the flush are sent here.
+
+    Parameters
+    ----------
+    params:
+        Where and how to record.
+    config:
+        The device (each motor's, for several): recorded as the ``config`` property, with what
+        its estimators believe (``estimator_setup``).
+    run_properties:
+        The run's settings (the ``run`` property).
     """
 
-    def __init__(self, params: RecordingParams, config: DeviceConfig, run_properties: dict[str, Any],
-                 model: mujoco.MjModel) -> None:
+    #: The per-tick entities this recorder writes.
+    layout: ClassVar[Layout]
+    #: The series that marks each contact's onset (its value: the contact's peak).
+    contact_marker: ClassVar[str]
+
+    def __init__(self, params: RecordingParams, config: DeviceConfig, run_properties: dict[str, Any]) -> None:
         self.params = params
         self.dt_s = config.simulation.tick_s
         self._block = max(1, round(params.flush_interval_s / self.dt_s))
         self._ratio = config.mechanism.transmission_ratio
-        self._model = model
         rec = rr.RecordingStream(APPLICATION_ID)
         rec.set_log_time_enabled(False)
         if params.spawn:
@@ -175,9 +234,163 @@ class Recorder:
         rec.send_property("estimator_setup", rr.AnyValues(**dataclasses.asdict(config.estimator_setup())))
         rec.send_property("run", rr.AnyValues(**run_properties))
 
+    # -- what a recorder adds -----------------------------------------------------------------
+
+    @abstractmethod
+    def _send_static(self) -> None:
+        """The series' names, the geometry and the blueprint, once at the start."""
+
+    @abstractmethod
+    def _parts(self) -> list[str]:
+        """The per-tick parts of a block, in order: the layout's entities and the recorder's own."""
+
+    @abstractmethod
+    def _send_entity(self, part: str, a: int, b: int, index: list[rr.TimeColumn]) -> None:
+        """Send ticks ``a`` to ``b`` of one of the recorder's own parts (not a scalar signal)."""
+
+    @abstractmethod
+    def _contact_row(self, event: ContactEvent) -> tuple[dict[str, Any], str, float]:
+        """A contact's values, its text line and the value of its onset marker."""
+
+    def _values(self, part: str, a: int, b: int) -> NDArray[np.float64]:
+        """Ticks ``a`` to ``b`` of a scalar signal, one row per tick: its layout's columns the
+        run has."""
+        cols = self._columns
+        return np.array([cols[c][a:b] for c in self.layout.signals[part] if c in cols], dtype=np.float64).T
+
+    # -- the run ------------------------------------------------------------------------------
+
+    def start(self, columns: dict[str, list], speeds: dict[str, Any], contacts: ContactTracker,
+              faults: list[tuple[int, Fault]], has_truth: bool, link: LinkStats | None = None) -> None:
+        """Take the loop's preallocated columns (lists, filled tick by tick), its estimates (per
+        estimator), its contact tracker and fault list, and, over a link, its statistics (whose
+        columns are among ``columns``)."""
+        self._columns, self._speeds = columns, speeds
+        self._contacts, self._faults, self._truth = contacts, faults, has_truth
+        self._link = link
+        self._link_sent = 0
+        self._sent = 0  # ticks sent so far
+        self._pending: list[tuple[int, int, str]] = []  # (start, end, part) still to send
+        self._events_sent = 0
+        self._faults_sent = 0
+        self._send_static()
+
+    def tick(self, k: int) -> None:
+        """After tick ``k``: start a block when one is due, send one part of a pending block."""
+        done = k + 1
+        if not self._pending and done - self._sent >= self._block:
+            self._queue(self._sent, done)
+            self._sent = done
+        if self._pending:
+            self._send_part(*self._pending.pop(0))
+
+    def finish(self, ticks: int) -> None:
+        """Send everything not yet sent, and close the file."""
+        while self._pending:
+            self._send_part(*self._pending.pop(0))
+        if ticks > self._sent:
+            self._queue(self._sent, ticks)
+            self._sent = ticks
+            while self._pending:
+                self._send_part(*self._pending.pop(0))
+        if self._link is not None:
+            summary = self._link.summary(ticks)
+            counters = {k: v for k, v in summary.items() if isinstance(v, int | float)}
+            counters.update({f"latency_us.{k}": v for k, v in (summary["latency_us"] or {}).items()})
+            self.rec.send_property("link", rr.AnyValues(**counters))
+        self.rec.flush()
+        self.rec.disconnect()
+        sidecar_path(self.params.path).unlink(missing_ok=True)
+
+    def _queue(self, a: int, b: int) -> None:
+        parts = [*self._parts(), "events", "flush"]
+        if self._link is not None:
+            parts.insert(-1, "link")
+        self._pending.extend((a, b, part) for part in parts)
+
+    def _send_part(self, a: int, b: int, part: str) -> None:
+        rec = self.rec
+        index = self._index(np.arange(a, b))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if part in self.layout.signals:
+                rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=self._values(part, a, b)))
+            elif part == "link":
+                cols = self._columns
+                data = np.array([cols[c][a:b] for c in LINK_COLUMNS], dtype=np.float64).T
+                rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
+            elif part == "events":
+                self._send_events()
+            elif part == "flush":
+                rec.flush()
+                self._mark_flushed(b)
+            else:
+                self._send_entity(part, a, b, index)
+
+    def _mark_flushed(self, ticks: int) -> None:
+        path = self.params.path
+        sidecar = sidecar_path(path)
+        temporary = sidecar.with_name(sidecar.name + ".tmp")
+        temporary.write_text(f"{os.path.getsize(path)} {ticks}\n")
+        os.replace(temporary, sidecar)
+
+    def _index(self, ticks: np.ndarray) -> list[rr.TimeColumn]:
+        """The two timelines of a block of rows: the tick, and the time ``tick * dt``."""
+        return [rr.TimeColumn("tick", sequence=ticks), rr.TimeColumn("time", duration=ticks * self.dt_s)]
+
+    def _at(self, tick: int) -> None:
+        """Put the next ``log`` calls at ``tick`` on both timelines."""
+        self.rec.set_time("tick", sequence=tick)
+        self.rec.set_time("time", duration=tick * self.dt_s)
+
+    def _send_events(self) -> None:
+        rec = self.rec
+        events = self._contacts.events
+        link_events = self._link.events if self._link is not None else []
+        if len(events) == self._events_sent and len(self._faults) == self._faults_sent and len(
+                link_events) == self._link_sent:
+            return
+        for event in events[self._events_sent:]:
+            values, text, marker = self._contact_row(event)
+            self._at(event.onset_tick)
+            rec.log("events/contacts", rr.AnyValues(**values), rr.TextLog(text, level="INFO"))
+            rec.log(self.contact_marker, rr.Scalars(marker))
+        self._events_sent = len(events)
+        for tick, fault in self._faults[self._faults_sent:]:
+            self._at(tick)
+            rec.log("events/faults", rr.AnyValues(kind=fault.label, code=int(fault)),
+                    rr.TextLog(f"fault: {fault.label} at tick {tick}", level="WARN"))
+        self._faults_sent = len(self._faults)
+        for tick, event in link_events[self._link_sent:]:
+            self._at(tick)
+            rec.log("events/link", rr.AnyValues(kind=event.label, code=int(event)),
+                    rr.TextLog(f"link: {event.label} at tick {tick}", level="WARN"))
+        self._link_sent = len(link_events)
+        rec.reset_time()
+
+
+class Recorder(BlockRecorder):
+    """Records a run of the rotary loop (:class:`haptics.loop.HapticLoop`; module docstring).
+
+    Parameters
+    ----------
+    params, config, run_properties:
+        As :class:`BlockRecorder`'s.
+    model:
+        The device's MuJoCo model with the scene's geometry, drawn in the 3D view.
+    """
+
+    layout = ROTARY
+    contact_marker = "signals/torque/contacts"
+
+    def __init__(self, params: RecordingParams, config: DeviceConfig, run_properties: dict[str, Any],
+                 model: mujoco.MjModel) -> None:
+        super().__init__(params, config, run_properties)
+        self._model = model
+
     # -- static content -----------------------------------------------------------------------
 
-    def _send_static(self, estimators: list[str], has_truth: bool) -> None:
+    def _send_static(self) -> None:
         rec = self.rec
         names = {"signals/position": ["angle (encoder)", "angle (true)"],
                  "signals/torque": ["scene", "written"],
@@ -185,8 +398,8 @@ class Recorder:
                  "signals/state": ["passivity alpha", "contact depth", "fault code", "command (A or V)"]}
         for entity, series in names.items():
             rec.log(entity, rr.SeriesLines(names=series), static=True)
-        rec.log("signals/speed", rr.SeriesLines(names=["true", *estimators]), static=True)
-        rec.log("signals/torque/contacts", rr.SeriesPoints(markers=["diamond"], marker_sizes=[6.0]), static=True)
+        rec.log("signals/speed", rr.SeriesLines(names=["true", *self._speeds]), static=True)
+        rec.log(self.contact_marker, rr.SeriesPoints(markers=["diamond"], marker_sizes=[6.0]), static=True)
         if self._link is not None:
             rec.log("link", rr.SeriesLines(names=["link event code", "latency (us)", "frames waiting"]), static=True)
         self._send_geometry()
@@ -224,136 +437,38 @@ class Recorder:
                 continue
             self.rec.log(entity, shape, static=True)
 
-    # -- the run ------------------------------------------------------------------------------
+    # -- the blocks ---------------------------------------------------------------------------
 
-    def start(self, columns: dict[str, list], speeds: dict[str, list], contacts: Any,
-              faults: list[tuple[int, Fault]], has_truth: bool, link: LinkStats | None = None) -> None:
-        """Take the loop's preallocated columns (lists, filled tick by tick) and, over a link, its
-        statistics (whose columns are among ``columns``)."""
-        self._columns, self._speeds = columns, speeds
-        self._contacts, self._faults, self._truth = contacts, faults, has_truth
-        self._link = link
-        self._link_sent = 0
-        self._sent = 0  # ticks sent so far
-        self._pending: list[tuple[int, int, str]] = []  # (start, end, part) still to send
-        self._events_sent = 0
-        self._faults_sent = 0
-        self._send_static(list(speeds), has_truth)
+    def _parts(self) -> list[str]:
+        return [*SIGNALS, "signals/speed", "device/handle"]
 
-    def tick(self, k: int) -> None:
-        """After tick ``k``: start a block when one is due, send one part of a pending block."""
-        done = k + 1
-        if not self._pending and done - self._sent >= self._block:
-            self._queue(self._sent, done)
-            self._sent = done
-        if self._pending:
-            self._send_part(*self._pending.pop(0))
+    def _send_entity(self, part: str, a: int, b: int, index: list[rr.TimeColumn]) -> None:
+        rec, cols = self.rec, self._columns
+        if part == "signals/speed":
+            truth = cols["true_speed_rad_s"][a:b] if self._truth else [math.nan] * (b - a)
+            data = np.empty((b - a, 1 + len(self._speeds)))
+            data[:, 0] = truth
+            for j, v in enumerate(self._speeds.values(), start=1):
+                data[:, j] = v[a:b]
+            data[:, 1:] /= self._ratio
+            rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
+        else:  # device/handle
+            first = -(-a // self.params.pose_every) * self.params.pose_every
+            sel = np.arange(first, b, self.params.pose_every)
+            if sel.size:
+                angle = np.array(cols["angle_rad"][first:b:self.params.pose_every])
+                q = np.zeros((sel.size, 4))
+                q[:, 2] = np.sin(0.5 * angle)
+                q[:, 3] = np.cos(0.5 * angle)
+                rec.send_columns(part, indexes=self._index(sel), columns=rr.Transform3D.columns(quaternion=q))
 
-    def finish(self, ticks: int) -> None:
-        """Send everything not yet sent, and close the file."""
-        while self._pending:
-            self._send_part(*self._pending.pop(0))
-        if ticks > self._sent:
-            self._queue(self._sent, ticks)
-            self._sent = ticks
-            while self._pending:
-                self._send_part(*self._pending.pop(0))
-        if self._link is not None:
-            summary = self._link.summary(ticks)
-            counters = {k: v for k, v in summary.items() if isinstance(v, int | float)}
-            counters.update({f"latency_us.{k}": v for k, v in (summary["latency_us"] or {}).items()})
-            self.rec.send_property("link", rr.AnyValues(**counters))
-        self.rec.flush()
-        self.rec.disconnect()
-        sidecar_path(self.params.path).unlink(missing_ok=True)
-
-    def _queue(self, a: int, b: int) -> None:
-        parts = [*SIGNALS, "signals/speed", "device/handle", "events", "flush"]
-        if self._link is not None:
-            parts.insert(-1, "link")
-        self._pending.extend((a, b, part) for part in parts)
-
-    def _send_part(self, a: int, b: int, part: str) -> None:
-        rec = self.rec
-        ticks = np.arange(a, b)
-        index = self._index(ticks)
-        cols = self._columns
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            if part in SIGNALS:
-                names = [c for c in SIGNALS[part] if c in cols]
-                data = np.array([cols[c][a:b] for c in names], dtype=np.float64).T
-                rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
-            elif part == "link":
-                data = np.array([cols[c][a:b] for c in LINK_COLUMNS], dtype=np.float64).T
-                rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
-            elif part == "signals/speed":
-                truth = cols["true_speed_rad_s"][a:b] if self._truth else [math.nan] * (b - a)
-                data = np.empty((b - a, 1 + len(self._speeds)))
-                data[:, 0] = truth
-                for j, v in enumerate(self._speeds.values(), start=1):
-                    data[:, j] = v[a:b]
-                data[:, 1:] /= self._ratio
-                rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
-            elif part == "device/handle":
-                first = -(-a // self.params.pose_every) * self.params.pose_every
-                sel = np.arange(first, b, self.params.pose_every)
-                if sel.size:
-                    angle = np.array(cols["angle_rad"][first:b:self.params.pose_every])
-                    q = np.zeros((sel.size, 4))
-                    q[:, 2] = np.sin(0.5 * angle)
-                    q[:, 3] = np.cos(0.5 * angle)
-                    rec.send_columns(part, indexes=self._index(sel), columns=rr.Transform3D.columns(quaternion=q))
-            elif part == "events":
-                self._send_events()
-            else:
-                rec.flush()
-                self._mark_flushed(b)
-
-    def _mark_flushed(self, ticks: int) -> None:
-        path = self.params.path
-        sidecar = sidecar_path(path)
-        temporary = sidecar.with_name(sidecar.name + ".tmp")
-        temporary.write_text(f"{os.path.getsize(path)} {ticks}\n")
-        os.replace(temporary, sidecar)
-
-    def _index(self, ticks: np.ndarray) -> list[rr.TimeColumn]:
-        """The two timelines of a block of rows: the tick, and the time ``tick * dt``."""
-        return [rr.TimeColumn("tick", sequence=ticks), rr.TimeColumn("time", duration=ticks * self.dt_s)]
-
-    def _at(self, tick: int) -> None:
-        """Put the next ``log`` calls at ``tick`` on both timelines."""
-        self.rec.set_time("tick", sequence=tick)
-        self.rec.set_time("time", duration=tick * self.dt_s)
-
-    def _send_events(self) -> None:
-        rec = self.rec
-        events = self._contacts.events
-        link_events = self._link.events if self._link is not None else []
-        if len(events) == self._events_sent and len(self._faults) == self._faults_sent and len(
-                link_events) == self._link_sent:
-            return
-        for event in events[self._events_sent:]:
-            stats = self._contact_errors(event.onset_tick, event.release_tick or event.onset_tick)
-            self._at(event.onset_tick)
-            values = {k: (-1 if v is None else v) for k, v in event.to_json().items()}
-            values.update({f"error_rms.{name}": err for name, err in stats.items()})
-            text = (f"contact {event.index}: tick {event.onset_tick}, {event.duration_s:.3f} s, "
-                    f"peak {event.peak_torque_Nm * 1e3:.2f} mN m, depth {event.max_depth_rad * 1e3:.2f} mrad")
-            rec.log("events/contacts", rr.AnyValues(**values), rr.TextLog(text, level="INFO"))
-            rec.log("signals/torque/contacts", rr.Scalars(event.peak_torque_Nm))
-        self._events_sent = len(events)
-        for tick, fault in self._faults[self._faults_sent:]:
-            self._at(tick)
-            rec.log("events/faults", rr.AnyValues(kind=fault.label, code=int(fault)),
-                    rr.TextLog(f"fault: {fault.label} at tick {tick}", level="WARN"))
-        self._faults_sent = len(self._faults)
-        for tick, event in link_events[self._link_sent:]:
-            self._at(tick)
-            rec.log("events/link", rr.AnyValues(kind=event.label, code=int(event)),
-                    rr.TextLog(f"link: {event.label} at tick {tick}", level="WARN"))
-        self._link_sent = len(link_events)
-        rec.reset_time()
+    def _contact_row(self, event: ContactEvent) -> tuple[dict[str, Any], str, float]:
+        stats = self._contact_errors(event.onset_tick, event.release_tick or event.onset_tick)
+        values = {k: (-1 if v is None else v) for k, v in event.to_json().items()}
+        values.update({f"error_rms.{name}": err for name, err in stats.items()})
+        text = (f"contact {event.index}: tick {event.onset_tick}, {event.duration_s:.3f} s, "
+                f"peak {event.peak_torque_Nm * 1e3:.2f} mN m, depth {event.max_depth_rad * 1e3:.2f} mrad")
+        return values, text, event.peak_torque_Nm
 
     def _contact_errors(self, onset: int, release: int) -> dict[str, float]:
         """rms error of each estimator's handle speed against the truth during the contact."""
