@@ -92,7 +92,8 @@ class FiveBar:
     the damped reciprocal of ``det A`` as attributes (Python floats, nothing allocated); then
     :meth:`velocity` and :meth:`torques` map through the same pose. :meth:`forward`,
     :meth:`inverse` and :meth:`jacobian` are the checked, allocating forms for set-up and tests;
-    :meth:`positions` is the forward kinematics of whole arrays of poses.
+    :meth:`positions` is the forward kinematics of whole arrays of poses, :meth:`outline` their
+    five bars.
 
     Parameters
     ----------
@@ -211,6 +212,19 @@ class FiveBar:
         """End-effector positions (m) at arrays of joint angles (rad): what :meth:`solve` gives
         pose by pose (``x``, ``y``, clamped the same way where the links cannot close), for many
         poses at once, for offline use."""
+        return self._poses(q1, q2)[4:]
+
+    def outline(self, q1: NDArray[np.float64], q2: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The five bars at arrays of joint angles (rad), for drawing: per pose the closed strip
+        ``B1, P1, P, P2, B2, B1`` (m), shape ``(n, 6, 2)``; the end effector as :meth:`positions`."""
+        x1, y1, x2, y2, x, y = self._poses(q1, q2)
+        b1, b2, zero = np.full_like(x, -self._half_d), np.full_like(x, self._half_d), np.zeros_like(x)
+        xs = np.stack([b1, x1, x, x2, b2, b1], axis=1)
+        ys = np.stack([zero, y1, y, y2, zero, zero], axis=1)
+        return np.stack([xs, ys], axis=2)
+
+    def _poses(self, q1: NDArray[np.float64], q2: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """Elbows and end effector ``x1, y1, x2, y2, x, y`` (m) at arrays of joint angles."""
         l1, l2 = self._l1, self._l2
         x1 = -self._half_d + l1 * np.cos(q1)
         y1 = l1 * np.sin(q1)
@@ -221,7 +235,7 @@ class FiveBar:
         h2 = l2 * l2 - 0.25 * dist2
         closes = (h2 >= 0.0) & (dist2 != 0.0)
         h_over_dist = np.sqrt(np.divide(h2, dist2, out=np.zeros_like(h2), where=closes))
-        return 0.5 * (x1 + x2) - h_over_dist * ey, 0.5 * (y1 + y2) + h_over_dist * ex
+        return x1, y1, x2, y2, 0.5 * (x1 + x2) - h_over_dist * ey, 0.5 * (y1 + y2) + h_over_dist * ex
 
     def jacobian(self, q1: float, q2: float) -> NDArray[np.float64]:
         """The undamped Jacobian ``dP/dq`` (m/rad), 2x2, at ``q1``, ``q2``."""

@@ -27,7 +27,10 @@ show), and in the plane (``contacts_task``: the coupling force, N, and the stret
 ``|p - p_proxy|``, m). A contact lasts while the proxy touches an object.
 
 As the rotary loop: no allocation beyond Python floats per tick, no numpy scalar maths, the
-garbage collector off while it runs, nothing raises, and the device is stopped on the way out.
+garbage collector off while it runs, nothing raises (a recording that fails stops recording and
+is reported), and the device is stopped on the way out. A recorder
+(:class:`haptics.planar.recording.PlanarRecorder`) takes the columns as they fill and sends
+them in blocks, as the rotary loop's does.
 What needs no tick's result is not computed in one: the true end effector comes from the true
 joint angles' columns after the ticks (:meth:`~haptics.planar.kinematics.FiveBar.positions`).
 """
@@ -37,7 +40,7 @@ from __future__ import annotations
 import gc
 import math
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,6 +54,9 @@ from haptics.pacing import Pacer, timing_summary
 from haptics.passivity import PassivityController, PassivityParams
 from haptics.planar.device import PlanarDevice
 from haptics.safety import Fault, SafetySupervisor
+
+if TYPE_CHECKING:  # the recorder brings in rerun, which a run without recording need not import
+    from haptics.planar.recording import PlanarRecorder
 
 __all__ = ["COLUMNS", "PlanarLoop", "PlanarResult", "Renderer"]
 
@@ -104,6 +110,7 @@ class PlanarResult:
     timing: dict[str, Any]
     saturated_ticks: int
     substeps: int
+    recording_error: str = ""
 
     def summary(self) -> dict[str, Any]:
         """The run summarised: the rotary loop's keys, reported at the joints (N m, rad), so
@@ -166,6 +173,8 @@ class PlanarResult:
                                                              (c["y_m"] - c["true_y_m"]) ** 2)))) if self.ticks else 0.0,
             },
         }
+        if self.recording_error:
+            out["recording_error"] = self.recording_error
         return out
 
 
@@ -185,10 +194,12 @@ class PlanarLoop:
         The scene's name, for the result.
     substeps:
         The renderer's world steps per tick, for the result.
+    recorder:
+        Record the runs to Rerun.
     """
 
     def __init__(self, device: PlanarDevice, renderer: Renderer, params: LoopParams | None = None, *,
-                 name: str = "planar", substeps: int = 1) -> None:
+                 name: str = "planar", substeps: int = 1, recorder: PlanarRecorder | None = None) -> None:
         if device.n_joints != 2:
             raise ConfigError("joints", device.n_joints, "a two-motor planar device")
         self.device = device
@@ -216,6 +227,9 @@ class PlanarLoop:
                        for _ in range(2)]
         self.contacts = ContactTracker(self.dt_s)
         self.contacts_task = ContactTracker(self.dt_s)
+        self.recorder = recorder
+        #: Why recording stopped during the last run ("" if it did not); the run went on.
+        self.recording_error = ""
         self._stop = [False]
 
     def request_stop(self) -> None:
@@ -253,6 +267,13 @@ class PlanarLoop:
         tracked = [(body, object_cols[2 * i], object_cols[2 * i + 1]) for i, body in enumerate(objects)]
         faults: list[tuple[int, Fault]] = []
         pacer = Pacer(round(self.dt_s * 1e9), n, realtime=self.params.realtime)
+        self.recording_error = ""
+        recorder = self.recorder
+        if recorder is not None:
+            objects_named = {f"object{i}_{axis}_m": object_cols[2 * i + j] for i in range(len(objects))
+                             for j, axis in enumerate("xy")}
+            recorder.start({**cols, "counts0": counts_cols[0], "counts1": counts_cols[1], "fault": fault_col,
+                            **objects_named}, speeds, contacts, faults, True, task_contacts=contacts_task)
         stop = self._stop
         stop[0] = False
         ticks = 0
@@ -419,6 +440,11 @@ class PlanarLoop:
                 contacts_task.update(k, stretch, math.sqrt(fx * fx + fy * fy), step, pc_active)
                 tau0_prev, tau1_prev = tau0, tau1
                 ticks = k + 1
+                if recorder is not None and not self.recording_error:
+                    try:
+                        recorder.tick(k)
+                    except Exception as error:  # a full disk must not stop the device: note it, go on
+                        self.recording_error = f"{type(error).__name__}: {error}"
                 overran = pacer.end(k, started)
         finally:
             device.stop()
@@ -427,6 +453,11 @@ class PlanarLoop:
                 gc.enable()
             contacts.finish(ticks)
             contacts_task.finish(ticks)
+            if recorder is not None and not self.recording_error:
+                try:
+                    recorder.finish(ticks)
+                except Exception as error:
+                    self.recording_error = f"{type(error).__name__}: {error}"
         filled = {name: np.array(cols[name][:ticks], dtype=np.float64) for name in names}
         filled.update(zip(_TRUE_POSITION, kin.positions(filled["true_q0_rad"], filled["true_q1_rad"]), strict=True))
         return PlanarResult(
@@ -439,4 +470,4 @@ class PlanarLoop:
             objects=np.array([c[:ticks] for c in object_cols]).T.reshape(ticks, 2 * len(objects)),
             faults=faults, contacts=contacts, contacts_task=contacts_task, timing=timing_summary(pacer, ticks),
             saturated_ticks=self.safety[0].saturated_ticks + self.safety[1].saturated_ticks,
-            substeps=self.substeps)
+            substeps=self.substeps, recording_error=self.recording_error)

@@ -23,7 +23,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.loop import LoopParams
 from haptics.planar.coupling import CouplingParams, VirtualCoupling
@@ -67,17 +66,23 @@ class PlanarScenario:
         seed:
             Seed of the sensors' noise.
         recording:
-            Refused (``ConfigError``): the 2-D recording is not built yet.
+            Record the runs to this file (:mod:`haptics.planar.recording`), with ``properties``
+            beside the scene, the seed and the loop's settings.
         properties:
-            Unused until then.
+            Further run properties for the recording.
         """
         params = params or LoopParams()
         planar = dataclasses.replace(self.planar, motors=config or self.device)
         device = PlanarDevice(planar, rng=np.random.default_rng(seed), intent=self.intent)
         coupling = VirtualCoupling(self.build(), self.coupling, planar.motors.simulation.tick_s)
+        recorder = None
         if recording is not None:
-            raise ConfigError("record", str(recording.path), "a rotary scene: planar runs do not record yet")
-        return PlanarLoop(device, coupling, params, name=self.name, substeps=self.coupling.substeps)
+            from haptics.planar.recording import PlanarRecorder
+
+            run = {"scene": self.name, "seed": seed, **params.describe(), **(properties or {})}
+            recorder = PlanarRecorder(recording, run, planar, self.coupling, coupling.world)
+        return PlanarLoop(device, coupling, params, name=self.name, substeps=self.coupling.substeps,
+                          recorder=recorder)
 
 
 def planar_scenario(name: str) -> PlanarScenario:
