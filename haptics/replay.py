@@ -1,6 +1,10 @@
 """Reading a recording back: its properties, signals, raw samples and contact events, and
 re-estimating the run offline with any registered estimator.
 
+A rotary recording (:data:`haptics.recording.ROTARY`) and a planar one
+(:data:`haptics.planar.recording.PLANAR`, two axes, each with its raw samples and speeds) are
+read alike; which one a file holds, its per-axis sample entities say.
+
 A file that is not a Rerun recording, is corrupt or truncated, or was not written by
 ``haptics run --record`` raises :class:`ReplayError`, whose message is one line.
 """
@@ -11,15 +15,19 @@ import tempfile
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from estimation import EstimatorSetup, SampleBlock, make_estimator
 from estimation.errors import HapticsError
-from haptics.recording import APPLICATION_ID, SIGNALS, sidecar_path
+from haptics.planar.recording import PLANAR, planar_blueprint
+from haptics.recording import APPLICATION_ID, ROTARY, Layout, blueprint, sidecar_path
 from haptics.safety import Fault
+
+if TYPE_CHECKING:
+    import rerun.blueprint as rrb
 
 __all__ = ["Recording", "ReplayError", "format_events", "read_recording", "reestimate"]
 
@@ -30,7 +38,8 @@ class ReplayError(HapticsError):
 
 @dataclass
 class Recording:
-    """A recording read back: ``signals[entity]`` is ``(ticks, values)`` with one row per tick."""
+    """A recording read back: ``signals[entity]`` is ``(ticks, values)`` with one row per tick;
+    ``layout`` names its per-tick entities (rotary or planar)."""
 
     path: Path
     config: dict[str, Any]
@@ -40,6 +49,7 @@ class Recording:
     events: list[dict[str, Any]]
     faults: list[dict[str, Any]]
     salvaged: bool = False
+    layout: Layout = ROTARY
 
     @property
     def estimators(self) -> list[str]:
@@ -47,8 +57,13 @@ class Recording:
         return self.run["estimators"].split(",")
 
     @property
+    def axes(self) -> int:
+        """The device's motors: 1 rotary, 2 planar."""
+        return len(self.layout.samples)
+
+    @property
     def ticks(self) -> int:
-        return int(self.signals["samples"][0].shape[0])
+        return int(self.signals[self.layout.samples[0]][0].shape[0])
 
     def estimator_setup(self) -> EstimatorSetup:
         """What the live estimators believed."""
@@ -56,22 +71,27 @@ class Recording:
         s["counts_per_rev"] = int(s["counts_per_rev"])
         return EstimatorSetup(**s)
 
-    def samples(self) -> SampleBlock:
-        """The raw samples, for offline estimation."""
-        values = self.signals["samples"][1]
+    def samples(self, axis: int = 0) -> SampleBlock:
+        """The raw samples of motor ``axis``, for offline estimation."""
+        values = self.signals[self.layout.samples[axis]][1]
         return SampleBlock(t_s=values[:, 0].copy(), counts=values[:, 1].astype(np.int64),
                            current_A=values[:, 2].copy(), voltage_V=values[:, 3].copy(),
                            edge_t_s=values[:, 4].copy())
 
     def faulty_samples(self) -> NDArray[np.bool_]:
         """The ticks whose sample the loop refused (its estimators were reset there)."""
-        code = self.signals["signals/state"][1][:, SIGNALS["signals/state"].index("fault")]
+        code = self.signals["signals/state"][1][:, self.layout.signals["signals/state"].index("fault")]
         return (code != Fault.NONE) & (code != Fault.NON_FINITE_COMMAND)
 
-    def speed(self, name: str) -> NDArray[np.float64]:
-        """A recorded handle speed: ``"true"`` or an estimator that ran live."""
+    def speed(self, name: str, axis: int = 0) -> NDArray[np.float64]:
+        """A recorded speed of joint ``axis`` (the handle's, rotary): ``"true"`` or an estimator
+        that ran live."""
         column = 0 if name == "true" else 1 + self.estimators.index(name)
-        return self.signals["signals/speed"][1][:, column]
+        return self.signals[self.layout.speeds[axis]][1][:, column]
+
+    def blueprint(self, ticks: tuple[int, int] | None = None) -> rrb.Blueprint:
+        """The viewer's layout for this recording, with ``ticks`` selected."""
+        return planar_blueprint(ticks) if self.layout is PLANAR else blueprint(ticks)
 
 
 def _python(value: Any) -> Any:
@@ -164,7 +184,9 @@ def _read(path: Path, shown: Path) -> Recording:
                         (ticks, values.flatten().to_numpy(zero_copy_only=False).reshape(-1, width)))
         except Exception as error:
             raise ReplayError(f"{shown}: corrupt, or not a haptics run recording ({_first_line(error)})") from None
-    if "simulation.tick_s" not in config or "dt_s" not in setup or "estimators" not in run or "samples" not in parts:
+    layout = PLANAR if PLANAR.samples[0] in parts else ROTARY
+    if "simulation.tick_s" not in config or "dt_s" not in setup or "estimators" not in run or (
+            layout.samples[0] not in parts):
         raise ReplayError(f"{shown}: not a haptics run recording (no configuration or samples in it)")
     signals = {}
     for entity, pieces in parts.items():
@@ -173,8 +195,8 @@ def _read(path: Path, shown: Path) -> Recording:
         signals[entity] = (ticks[order], np.concatenate([v for _, v in pieces])[order])
     # a kill between the parts of a block leaves some entities a block ahead of others: keep the
     # ticks that every per-tick signal has
-    per_tick = [e for e in (*SIGNALS, "signals/speed") if e in signals]
-    if len(per_tick) < len(SIGNALS) + 1:
+    per_tick = [e for e in layout.per_tick if e in signals]
+    if len(per_tick) < len(layout.per_tick):
         raise ReplayError(f"{shown}: not a haptics run recording, or killed before its first block")
     common = min(signals[e][0].shape[0] for e in per_tick)
     for e in per_tick:
@@ -182,7 +204,7 @@ def _read(path: Path, shown: Path) -> Recording:
     events = [e for e in events if e["onset_tick"] < common]
     faults = [f for f in faults if f["tick"] < common]
     events.sort(key=lambda e: e["index"])
-    return Recording(shown, config, setup, run, signals, events, faults)
+    return Recording(shown, config, setup, run, signals, events, faults, layout=layout)
 
 
 def _first_line(error: BaseException) -> str:
@@ -191,49 +213,60 @@ def _first_line(error: BaseException) -> str:
 
 
 def reestimate(recording: Recording, name: str) -> dict[str, Any]:
-    """Run estimator ``name`` offline on the recorded samples; its error per contact event.
+    """Run estimator ``name`` offline on the recorded samples of every axis; its error per
+    contact event.
 
-    Returns the estimator's rms error against the recorded true speed during each contact,
-    beside the encoder difference's (run offline too), and, when ``name`` ran live, the largest
-    difference between its live and offline estimates (0: the loop's live estimate is exact).
-    Ticks the loop refused as faulty are treated as the loop treated them (reset, 0).
+    Returns the estimator's rms error against the recorded true speed during each contact (over
+    both axes of a planar recording), beside the encoder difference's (run offline too), and,
+    when ``name`` ran live, the largest difference between its live and offline estimates on
+    any axis (0: the loop's live estimate is exact). Ticks the loop refused as faulty are treated
+    as the loop treated them (reset, 0); a planar loop refuses both axes' samples together.
     """
     setup = recording.estimator_setup()
     ratio = recording.config["mechanism.transmission_ratio"]
-    block = recording.samples()
     faulty = recording.faulty_samples()
-    offline = make_estimator(name, setup).estimate(block, faulty=faulty) / ratio
-    encoder = make_estimator("encoder", setup).estimate(block, faulty=faulty) / ratio
-    truth = recording.speed("true")
+    axes = range(recording.axes)
+    offline = [make_estimator(name, setup).estimate(recording.samples(axis), faulty=faulty) / ratio for axis in axes]
+    encoder = [make_estimator("encoder", setup).estimate(recording.samples(axis), faulty=faulty) / ratio
+               for axis in axes]
+    truth = [recording.speed("true", axis) for axis in axes]
+
+    def rms(estimate: list[NDArray[np.float64]], window: slice) -> float:
+        err = np.concatenate([estimate[axis][window] - truth[axis][window] for axis in axes])
+        return float(np.sqrt(np.nanmean(err ** 2)))
+
     per_event = []
     for event in recording.events:
         a = event["onset_tick"]
         b = event["release_tick"] if event["release_tick"] >= 0 else recording.ticks
         window = slice(a, max(b, a + 1))
-        per_event.append({
-            "index": event["index"],
-            "rms_error_rad_s": float(np.sqrt(np.nanmean((offline[window] - truth[window]) ** 2))),
-            "encoder_rms_error_rad_s": float(np.sqrt(np.nanmean((encoder[window] - truth[window]) ** 2))),
-        })
+        per_event.append({"index": event["index"], "rms_error_rad_s": rms(offline, window),
+                          "encoder_rms_error_rad_s": rms(encoder, window)})
     result: dict[str, Any] = {"estimator": name, "events": per_event}
     if name in recording.estimators:
-        result["max_abs_difference_from_live_rad_s"] = float(np.abs(offline - recording.speed(name)).max())
+        result["max_abs_difference_from_live_rad_s"] = max(
+            float(np.abs(offline[axis] - recording.speed(name, axis)).max()) for axis in axes)
     return result
 
 
 def format_events(recording: Recording, offline: dict[str, Any] | None = None) -> str:
-    """The contact events as a table, with an offline re-estimation's errors if given."""
+    """The contact events as a table (a planar recording's with the plane's peak force and
+    stretch), with an offline re-estimation's errors if given."""
     run = recording.run
+    planar = recording.layout is PLANAR
     lines = [f"{recording.path}: {run['scene']}, {recording.ticks} ticks, velocity {run['velocity']}, "
              f"{len(recording.events)} contact events, {len(recording.faults)} faults"]
-    head = f"{'event':>5} {'onset tick':>10} {'time s':>7} {'dur s':>6} {'peak mN m':>9} {'depth mrad':>10} " \
-           f"{'in mJ':>7} {'out mJ':>7} {'pc ticks':>8}  rms error of {run['velocity']} rad/s"
+    head = f"{'event':>5} {'onset tick':>10} {'time s':>7} {'dur s':>6} " + (
+        f"{'peak N':>7} {'stretch mm':>10} " if planar else "") + \
+        f"{'peak mN m':>9} {'depth mrad':>10} {'in mJ':>7} {'out mJ':>7} {'pc ticks':>8}  " \
+        f"rms error of {run['velocity']} rad/s"
     lines.append(head)
     dt = recording.config["simulation.tick_s"]
     for e in recording.events:
         err = e.get(f"error_rms.{run['velocity']}")
+        plane = f"{e['peak_force_N']:>7.3f} {e['max_stretch_m'] * 1e3:>10.2f} " if planar else ""
         lines.append(f"{e['index']:>5} {e['onset_tick']:>10} {e['onset_tick'] * dt:>7.3f} {e['duration_s']:>6.3f} "
-                     f"{e['peak_torque_Nm'] * 1e3:>9.2f} {e['max_depth_rad'] * 1e3:>10.2f} "
+                     f"{plane}{e['peak_torque_Nm'] * 1e3:>9.2f} {e['max_depth_rad'] * 1e3:>10.2f} "
                      f"{e['energy_in_J'] * 1e3:>7.3f} {e['energy_out_J'] * 1e3:>7.3f} {e['pc_active_ticks']:>8}  "
                      f"{'' if err is None else format(err, '.3f')}")
     if offline is not None:
