@@ -15,7 +15,7 @@ import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from estimation.errors import ConfigError, HapticsError
 from haptics.config import DeviceConfig, dump_config, load_config
@@ -123,6 +123,27 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def out_dir(path: Path) -> Path:
+    """``path``, created if need be, for an experiment's figures and JSON.
+
+    Raises
+    ------
+    ConfigError
+        (key ``out``) if it cannot be created.
+    """
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ConfigError("out", str(path), f"a directory that can be created ({error.strerror})") from None
+    return path
+
+
+def report(path: Path, summary: dict[str, Any], text: str, *, as_json: bool) -> None:
+    """Write ``summary`` to ``path`` as indented JSON, then print it on one line (``as_json``) or ``text``."""
+    path.write_text(json.dumps(summary, indent=2) + "\n")
+    print(json.dumps(summary) if as_json else text)
+
+
 def _load(path: Path | None) -> DeviceConfig:
     return DeviceConfig() if path is None else load_config(path)
 
@@ -138,23 +159,15 @@ def _velocity_experiment(args: argparse.Namespace) -> int:
     if args.hold is not None:
         options["hold_s"] = args.hold
     experiment = VelocityExperiment(**options)
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise ConfigError("out", str(args.out), f"a directory that can be created ({error.strerror})") from None
+    out_dir(args.out)
     if not args.json:
         print(f"velocity experiment: {len(experiment.speeds_rev_s)} held speeds, "
               f"{len(experiment.sine_frequencies_Hz)} sinusoids, {len(experiment.variants)} estimators",
               flush=True)
     result = run_velocity_experiment(config, experiment)
     write_figures(result, args.out)
-    summary = result.to_json()
-    (args.out / "results.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        print(result.table())
-        print(f"figures and results.json in {args.out}/ ({result.elapsed_s:.1f} s)")
+    report(args.out / "results.json", result.to_json(),
+           f"{result.table()}\nfigures and results.json in {args.out}/ ({result.elapsed_s:.1f} s)", as_json=args.json)
     return 0
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 from pathlib import Path
@@ -11,6 +10,7 @@ from typing import TYPE_CHECKING
 
 from estimation import checks
 from estimation.errors import ConfigError
+from haptics.cli import out_dir, report
 
 if TYPE_CHECKING:
     from haptics.config import DeviceConfig
@@ -73,13 +73,6 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     e.set_defaults(handler=_energy)
 
 
-def _out_dir(path: Path) -> None:
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise ConfigError("out", str(path), f"a directory that can be created ({error.strerror})") from None
-
-
 def _zwidth(args: argparse.Namespace) -> int:
     from haptics.config import load_config
     from haptics.scenarios import scenario
@@ -107,7 +100,7 @@ def _zwidth(args: argparse.Namespace) -> int:
         config, device = load_config(args.config, base=base), f"the device of {args.config}"
     else:
         config, device = base, "the wall scene's device"
-    _out_dir(args.out)
+    out_dir(args.out)
     if args.effects:
         return _effects(args, config, device, probe)
     grid = grid or Grid()
@@ -124,13 +117,9 @@ def _zwidth(args: argparse.Namespace) -> int:
                            f"passivity controller {args.passivity}")
     zmap.write_csv(args.out / "points.csv")
     summary = {**zmap.to_json(), "device": device, "probe_duration_s": args.duration}
-    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        print(zmap.table())
-        print(f"map.png, points.csv and summary.json in {args.out}/ ({zmap.elapsed_s:.1f} s, "
-              f"{n / zmap.elapsed_s:.1f} points/s)")
+    report(args.out / "summary.json", summary,
+           f"{zmap.table()}\nmap.png, points.csv and summary.json in {args.out}/ ({zmap.elapsed_s:.1f} s, "
+           f"{n / zmap.elapsed_s:.1f} points/s)", as_json=args.json)
     return 0
 
 
@@ -151,20 +140,16 @@ def _effects(args: argparse.Namespace, config: DeviceConfig, device: str, probe:
                                f"passivity controller {args.passivity}")
     result.write_csv(args.out / "effects.csv")
     summary = {**result.to_json(), "device": device, "probe_duration_s": args.duration}
-    (args.out / "effects.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        print(result.table())
-        print(f"effects.png, effects.csv and effects.json in {args.out}/ ({result.elapsed_s:.1f} s, "
-              f"{summary['runs']} points run)")
+    report(args.out / "effects.json", summary,
+           f"{result.table()}\neffects.png, effects.csv and effects.json in {args.out}/ ({result.elapsed_s:.1f} s, "
+           f"{summary['runs']} points run)", as_json=args.json)
     return 0
 
 
 def _validate(args: argparse.Namespace) -> int:
     from haptics.zwidth_validation import CASES, run_validation, validation_json, validation_table
 
-    _out_dir(args.out)
+    out_dir(args.out)
     if not args.json:
         print(f"zwidth --validate: {len(CASES)} cases on the ideal device, released bare knob, encoder difference, "
               "bisection to 0.1 %", flush=True)
@@ -172,14 +157,10 @@ def _validate(args: argparse.Namespace) -> int:
     rows = run_validation(CASES, workers=args.workers, progress=not args.json)
     elapsed = time.perf_counter() - start
     summary = {"cases": validation_json(rows), "elapsed_s": round(elapsed, 3)}
-    (args.out / "validation.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        print(validation_table(rows))
-        worst = max(abs(r.measured_over_bound - 1.0) for r in rows)
-        print(f"measured K_max within {100 * worst:.2f} % of the eigenvalue bound (goal 5 %); "
-              f"validation.json in {args.out}/ ({elapsed:.1f} s)")
+    worst = max(abs(r.measured_over_bound - 1.0) for r in rows)
+    report(args.out / "validation.json", summary,
+           f"{validation_table(rows)}\nmeasured K_max within {100 * worst:.2f} % of the eigenvalue bound (goal 5 %); "
+           f"validation.json in {args.out}/ ({elapsed:.1f} s)", as_json=args.json)
     return 0
 
 
@@ -191,14 +172,9 @@ def _energy(args: argparse.Namespace) -> int:
     experiment = EnergyExperiment(sources=tuple(dict.fromkeys(args.velocity)), stiffness_Nm_rad=args.stiffness,
                                   damping_Nms_rad=args.damping, duration_s=args.duration, seed=args.seed)
     config = None if args.config is None else load_config(args.config, base=scenario("wall").device)
-    _out_dir(args.out)
+    out_dir(args.out)
     result = run_energy_experiment(experiment, config)
     write_energy_figure(result, args.out / "energy.png")
-    summary = result.to_json()
-    (args.out / "energy.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        print(result.table())
-        print(f"energy.png and energy.json in {args.out}/ ({result.elapsed_s:.1f} s)")
+    report(args.out / "energy.json", result.to_json(),
+           f"{result.table()}\nenergy.png and energy.json in {args.out}/ ({result.elapsed_s:.1f} s)", as_json=args.json)
     return 0
