@@ -39,7 +39,7 @@ class CurrentIntegral(Estimator):
         super().__init__(setup)
         self.params = params or CurrentModelParams()
         p = self.params
-        self._filter = None if p.cutoff_Hz is None else LowPass(p.cutoff_Hz, setup.dt_s, p.order)
+        self._filter = LowPass(p.cutoff_Hz, setup.dt_s, p.order) if p.filtered else None
         self._half_T = 0.5 * setup.dt_s
         self._inv_T = 1.0 / setup.dt_s
         self._R = setup.resistance_ohm

@@ -10,11 +10,12 @@ voltage the speed is
 R sigma_i / K rad/s rms) and ``L di/dt / K`` amplified by sqrt(2) L / (T K), so the raw
 estimate is low-passed (first or second order, :class:`~estimation.filters.LowPass`) at
 ``cutoff_Hz``; the filter acts on ``w`` as a whole, which for this linear map is the same as
-filtering V, i and di/dt alike. ``cutoff_Hz=None`` gives the raw estimate.
+filtering V, i and di/dt alike. ``cutoff_Hz=math.inf`` (TOML ``inf``) gives the raw estimate.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from estimation import checks
@@ -32,7 +33,8 @@ class CurrentModelParams:
     Attributes
     ----------
     cutoff_Hz:
-        Cut-off of the low-pass on the speed estimate in Hz; ``None`` for no filter.
+        Cut-off of the low-pass on the speed estimate in Hz; ``math.inf`` (an infinite cut-off
+        passes everything; TOML ``inf``) for no filter. ``None`` is taken as ``math.inf``.
     order:
         Order of that low-pass, 1 or 2.
     """
@@ -41,8 +43,16 @@ class CurrentModelParams:
     order: int = 1
 
     def __post_init__(self) -> None:
-        if self.cutoff_Hz is not None:
+        if self.cutoff_Hz is None:
+            # one spelling of "no filter" inside, so that equal parameters compare equal
+            object.__setattr__(self, "cutoff_Hz", math.inf)
+        if self.cutoff_Hz != math.inf:
             checks.positive("cutoff_Hz", self.cutoff_Hz)
+
+    @property
+    def filtered(self) -> bool:
+        """Whether the estimate is low-passed (a finite cut-off)."""
+        return self.cutoff_Hz != math.inf
 
 
 class CurrentModel(Estimator):
@@ -55,7 +65,7 @@ class CurrentModel(Estimator):
         super().__init__(setup)
         self.params = params or CurrentModelParams()
         p = self.params
-        self._filter = None if p.cutoff_Hz is None else LowPass(p.cutoff_Hz, setup.dt_s, p.order)
+        self._filter = LowPass(p.cutoff_Hz, setup.dt_s, p.order) if p.filtered else None
         self._R = setup.resistance_ohm
         self._L_over_T = setup.inductance_H / setup.dt_s
         self._inv_K = 1.0 / setup.torque_constant_NmA

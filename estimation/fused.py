@@ -83,6 +83,7 @@ import numpy as np
 
 from estimation import checks
 from estimation.base import Estimator, EstimatorSetup
+from estimation.errors import ConfigError
 from estimation.linalg import steady_gain, zoh_discretise
 from estimation.sample import Sample
 
@@ -129,6 +130,8 @@ class FusedParams:
         checks.positive("current_noise_A", self.current_noise_A)
         checks.non_negative("voltage_noise_V", self.voltage_noise_V)
         checks.positive("adapt_time_s", self.adapt_time_s)
+        if not isinstance(self.adapt_resistance, bool):
+            raise ConfigError("adapt_resistance", self.adapt_resistance, "true or false")
 
 
 def model(setup: EstimatorSetup, params: FusedParams) -> tuple[np.ndarray, ...]:

@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from estimation import Estimator, Sample, estimator_names, make_estimator
+from estimation import Estimator, Sample, estimator_names
 from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.contacts import ContactTracker
@@ -232,17 +232,17 @@ class HapticLoop:
         The device; ``SimulatedDevice`` adds the truth columns.
     config:
         What the device is (tick, encoder, motor, transmission, driver); the estimators'
-        believed motor model is its motor.
+        believed motor model is its motor, their parameters its ``estimators``.
     scene:
         The virtual environment.
     params:
         Velocity source, shadows, passivity and safety settings.
-    estimator_params:
-        Optional parameters per estimator name.
+    recorder:
+        Optional recorder of the run.
     """
 
     def __init__(self, device: Device, config: DeviceConfig, scene: Scene, params: LoopParams | None = None,
-                 estimator_params: dict[str, Any] | None = None, recorder: Recorder | None = None) -> None:
+                 recorder: Recorder | None = None) -> None:
         if device.n_joints != 1:
             raise ConfigError("joints", device.n_joints, "a one-joint device for a rotary scene")
         self.device = device
@@ -251,9 +251,8 @@ class HapticLoop:
         self.params = params or LoopParams()
         self.dt_s = config.simulation.tick_s
         setup = config.estimator_setup()
-        extra = estimator_params or {}
         self.names = self.params.estimator_order()
-        self.estimators: list[Estimator] = [make_estimator(n, setup, extra.get(n)) for n in self.names]
+        self.estimators: list[Estimator] = [config.make_estimator(n, setup) for n in self.names]
         observer = self.params.observer_velocity or self.params.velocity
         self._observer_index = self.names.index(observer)
         m, mech, drv = config.motor, config.mechanism, config.driver

@@ -58,26 +58,33 @@ REV = 2.0 * math.pi
 
 @dataclass(frozen=True)
 class Variant:
-    """One estimator as the experiment runs it: a label, a registered name, its parameters, and
-    the factor by which its believed R differs from the motor's (1 for a perfect identification)."""
+    """One estimator as the experiment runs it: a label, a registered name, its parameters
+    (``None``: the configuration's for it), and the factor by which its believed R differs from
+    the motor's (1 for a perfect identification)."""
 
     label: str
     name: str
     params: Any = None
     resistance_factor: float = 1.0
 
+    def parameters(self, config: DeviceConfig) -> Any:
+        """The parameters it runs with on ``config``."""
+        return config.estimators.of(self.name) if self.params is None else self.params
+
     def build(self, config: DeviceConfig) -> Estimator:
         setup = config.estimator_setup()
         setup = dataclasses.replace(setup, resistance_ohm=setup.resistance_ohm * self.resistance_factor)
+        if self.params is None:
+            return config.make_estimator(self.name, setup)
         return make_estimator(self.name, setup, self.params)
 
 
 def default_variants() -> tuple[Variant, ...]:
-    """Every registered estimator at its defaults; method 1 without its low-pass; method 1
+    """Every registered estimator with the configuration's parameters; method 1 without its low-pass; method 1
     believing R 10 % high (copper 25 K warmer than when it was measured); and the fused
     estimator believing R 20 % low and 20 % high."""
     return (*(Variant(name, name) for name in REGISTRY),
-            Variant("current-raw", "current", CurrentModelParams(cutoff_Hz=None)),
+            Variant("current-raw", "current", CurrentModelParams(cutoff_Hz=math.inf)),
             Variant("current-R+10%", "current", resistance_factor=1.1),
             Variant("fused-R-20%", "fused", resistance_factor=0.8),
             Variant("fused-R+20%", "fused", resistance_factor=1.2))
@@ -173,7 +180,7 @@ class VelocityResult:
                 "voltage_lsb_V": self.config.voltage_sensor.lsb,
                 "seed": e.seed,
             },
-            "estimators": {v.label: {"name": v.name, "params": _params_json(v.params),
+            "estimators": {v.label: {"name": v.name, "params": _params_json(v.parameters(self.config)),
                                      "resistance_factor": v.resistance_factor} for v in e.variants},
             "criterion": {"bias_limit_pct": e.bias_limit_pct, "noise_limit_pct": e.noise_limit_pct},
             "held": self.held,
@@ -214,7 +221,10 @@ def _fmt_speed(value: float | None) -> str:
 
 
 def _params_json(params: Any) -> dict[str, Any] | None:
-    return None if params is None else dataclasses.asdict(params)
+    """An estimator's parameters for JSON (``inf`` as the string TOML spells it); ``None`` if it has none."""
+    if params is None:
+        return None
+    return {k: str(v) if isinstance(v, float) and math.isinf(v) else v for k, v in dataclasses.asdict(params).items()}
 
 
 def _record(device: SimulatedDevice, commands: NDArray[np.float64]) -> tuple[SampleBlock, NDArray[np.float64]]:
