@@ -115,8 +115,9 @@ def haptics(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "haptics", *args], capture_output=True, text=True, timeout=timeout)
 
 
-def start_recording(path: Path) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-m", "haptics", "run", "wall", "--realtime", "--duration", "30",
+def start_recording(path: Path, scene: str = "wall") -> subprocess.Popen:
+    """``haptics run SCENE --realtime --record PATH`` for 30 s, in a subprocess, once its loop starts."""
+    proc = subprocess.Popen([sys.executable, "-m", "haptics", "run", scene, "--realtime", "--duration", "30",
                              "--record", str(path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stderr.readline().startswith("recording to")  # the loop is about to start
     return proc
