@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import tempfile
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -39,7 +39,10 @@ class ReplayError(HapticsError):
 @dataclass
 class Recording:
     """A recording read back: ``signals[entity]`` is ``(ticks, values)`` with one row per tick;
-    ``layout`` names its per-tick entities (rotary or planar)."""
+    ``layout`` names its per-tick entities (rotary or planar); a planar recording's 2-D entities
+    are ``plane[entity]``, ``(ticks, positions)``: ``ticks`` ``None`` for a static one, the
+    positions (m) of shape ``(rows, points, 2)`` for points, ``(rows, strips, points, 2)`` for
+    line strips."""
 
     path: Path
     config: dict[str, Any]
@@ -50,6 +53,7 @@ class Recording:
     faults: list[dict[str, Any]]
     salvaged: bool = False
     layout: Layout = ROTARY
+    plane: dict[str, tuple[NDArray[np.int64] | None, NDArray[np.float64]]] = field(default_factory=dict)
 
     @property
     def estimators(self) -> list[str]:
@@ -92,6 +96,10 @@ class Recording:
     def blueprint(self, ticks: tuple[int, int] | None = None) -> rrb.Blueprint:
         """The viewer's layout for this recording, with ``ticks`` selected."""
         return planar_blueprint(ticks) if self.layout is PLANAR else blueprint(ticks)
+
+
+#: The 2-D positions a planar recording's entities carry.
+_SHAPES = {"Points2D:positions", "LineStrips2D:strips"}
 
 
 def _python(value: Any) -> Any:
@@ -154,6 +162,7 @@ def _read(path: Path, shown: Path) -> Recording:
             found = ", ".join(sorted({s.application_id for s in stores})) or "none"
             raise ReplayError(f"{shown}: not a haptics recording (application {found})")
         parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+        shapes: dict[str, list[tuple[np.ndarray | None, np.ndarray]]] = {}
         config: dict[str, Any] = {}
         setup: dict[str, Any] = {}
         run: dict[str, Any] = {}
@@ -182,6 +191,11 @@ def _read(path: Path, shown: Path) -> Recording:
                     width = len(values[0].as_py()) if len(values) else 0
                     parts.setdefault(entity, []).append(
                         (ticks, values.flatten().to_numpy(zero_copy_only=False).reshape(-1, width)))
+                elif entity.startswith("plane/") and (_SHAPES & set(batch.schema.names)):
+                    [column] = _SHAPES & set(batch.schema.names)
+                    ticks = None if chunk.is_static else batch.column("tick").to_numpy()
+                    shapes.setdefault(entity, []).append(
+                        (ticks, np.array(batch.column(column).to_pylist(), dtype=np.float64)))
         except Exception as error:
             raise ReplayError(f"{shown}: corrupt, or not a haptics run recording ({_first_line(error)})") from None
     layout = PLANAR if PLANAR.samples[0] in parts else ROTARY
@@ -201,10 +215,19 @@ def _read(path: Path, shown: Path) -> Recording:
     common = min(signals[e][0].shape[0] for e in per_tick)
     for e in per_tick:
         signals[e] = (signals[e][0][:common], signals[e][1][:common])
+    plane = {}
+    for entity, pieces in shapes.items():
+        if pieces[0][0] is None:  # static: logged once
+            plane[entity] = (None, pieces[0][1])
+            continue
+        ticks = np.concatenate([t for t, _ in pieces])
+        order = np.argsort(ticks, kind="stable")
+        kept = order[ticks[order] < common]
+        plane[entity] = (ticks[kept], np.concatenate([v for _, v in pieces])[kept])
     events = [e for e in events if e["onset_tick"] < common]
     faults = [f for f in faults if f["tick"] < common]
     events.sort(key=lambda e: e["index"])
-    return Recording(shown, config, setup, run, signals, events, faults, layout=layout)
+    return Recording(shown, config, setup, run, signals, events, faults, layout=layout, plane=plane)
 
 
 def _first_line(error: BaseException) -> str:

@@ -149,6 +149,10 @@ def test_the_puck_is_recorded_every_tick(puck):
     np.testing.assert_array_equal(np.array(positions)[:, 0], result.objects.astype(np.float32))
     path_m = np.linalg.norm(np.diff(result.objects, axis=0), axis=1).sum()
     assert path_m > 0.01  # it was pushed: the recording shows it moving
+    # what replay reads back: the same rows
+    ticks_read, positions_read = read_recording(path).plane["plane/world/objects/0"]
+    np.testing.assert_array_equal(ticks_read, ticks)
+    np.testing.assert_array_equal(positions_read, np.array(positions))
     [look] = [c for c in chunks(path, "plane/world/objects/0") if c.is_static]
     radii = loop.renderer.world.object_radii()
     assert look.to_record_batch().column("Points2D:radii").to_pylist() == [np.float32(radii).tolist()]
@@ -193,6 +197,11 @@ def test_a_sigkilled_planar_recording_reads_back_to_its_last_block(tmp_path):
     assert rec.layout is PLANAR and rec.ticks >= flushed_ticks
     for entity in PLANAR.per_tick:
         np.testing.assert_array_equal(rec.signals[entity][0], np.arange(rec.ticks))
+    for entity in ("plane/world/proxy", "plane/device/end_effector"):
+        # sent after the signals in each block: a prefix of the ticks, none beyond the signals'
+        ticks = rec.plane[entity][0]
+        np.testing.assert_array_equal(ticks, np.arange(ticks.size))
+        assert flushed_ticks <= ticks.size <= rec.ticks
     assert reestimate(rec, "current")["max_abs_difference_from_live_rad_s"] == 0.0
 
 
