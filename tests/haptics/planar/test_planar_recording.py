@@ -251,3 +251,11 @@ def test_record_and_replay_on_the_command_line(tmp_path):
     event = subprocess.run([sys.executable, "-m", "haptics", "replay", str(path), "--event", "0"],
                            capture_output=True, text=True, timeout=60, env=env)
     assert event.returncode == 0 and "tick 391" in event.stdout
+
+
+def test_the_recording_figure_draws_the_file_read_back(puck, tmp_path):
+    from haptics.planar.figures import write_recording_figure
+
+    path, _, _ = puck
+    png = write_recording_figure([(path, 560)], tmp_path)
+    assert png == tmp_path / "recording.png" and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
