@@ -89,7 +89,8 @@ _NAMES = {
 }
 # colours of the 2-D view (RGB)
 _WALL, _LINK, _EFFECTOR, _PROXY, _OBJECT = (90, 90, 95), (150, 150, 165), (230, 75, 50), (60, 120, 220), (60, 170, 90)
-_LINK_RADIUS_M = 0.0015
+# drawn sizes (m): the links' half-width, the motor axes', the end effector's (inside the 4 mm proxy)
+_LINK_RADIUS_M, _MOTOR_RADIUS_M, _EFFECTOR_RADIUS_M = 0.0015, 0.005, 0.003
 
 
 def planar_blueprint(ticks: tuple[int, int] | None = None) -> rrb.Blueprint:
@@ -183,11 +184,12 @@ class PlanarRecorder(BlockRecorder):
         rec.log("plane/world/workspace", rr.Boxes2D(mins=[[ws.x_min_m, ws.y_min_m]],
                                                     sizes=[[ws.x_max_m - ws.x_min_m, ws.y_max_m - ws.y_min_m]],
                                                     colors=[_LINK]), static=True)
-        rec.log("plane/device/motors", rr.Points2D([[-self._half_d, 0.0], [self._half_d, 0.0]], radii=[0.005],
-                                                   colors=[_LINK]), static=True)
+        motors = [[-self._half_d, 0.0], [self._half_d, 0.0]]
+        rec.log("plane/device/motors", rr.Points2D(motors, radii=[_MOTOR_RADIUS_M], colors=[_LINK]), static=True)
         # what moves: its look here, its positions per block
         rec.log("plane/device/links", rr.LineStrips2D.from_fields(radii=[_LINK_RADIUS_M], colors=[_LINK]), static=True)
-        rec.log("plane/device/end_effector", rr.Points2D.from_fields(radii=[0.003], colors=[_EFFECTOR]), static=True)
+        rec.log("plane/device/end_effector", rr.Points2D.from_fields(radii=[_EFFECTOR_RADIUS_M], colors=[_EFFECTOR]),
+                static=True)
         rec.log("plane/world/proxy", rr.Points2D.from_fields(radii=[self._world.params.proxy_radius_m],
                                                              colors=[_PROXY]), static=True)
         for i, radius in enumerate(self._world.object_radii()):
