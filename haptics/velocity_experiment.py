@@ -74,14 +74,12 @@ class Variant:
     def build(self, config: DeviceConfig) -> Estimator:
         setup = config.estimator_setup()
         setup = dataclasses.replace(setup, resistance_ohm=setup.resistance_ohm * self.resistance_factor)
-        if self.params is None:
-            return config.make_estimator(self.name, setup)
-        return make_estimator(self.name, setup, self.params)
+        return make_estimator(self.name, setup, self.parameters(config))
 
 
 def default_variants() -> tuple[Variant, ...]:
-    """Every registered estimator with the configuration's parameters; method 1 without its low-pass; method 1
-    believing R 10 % high (copper 25 K warmer than when it was measured); and the fused
+    """Every registered estimator with the configuration's parameters; method 1 without its
+    low-pass; method 1 believing R 10 % high (copper 25 K warmer than when it was measured); and the fused
     estimator believing R 20 % low and 20 % high."""
     return (*(Variant(name, name) for name in REGISTRY),
             Variant("current-raw", "current", CurrentModelParams(cutoff_Hz=math.inf)),
