@@ -31,7 +31,8 @@ Entities (all on the ``tick`` sequence timeline and the ``time`` duration timeli
   acknowledged no new command) and the frames waiting; ``events/link``: one row per link event
   onset.
 
-Properties: ``config`` (every device parameter, ``section.key``), ``estimator_setup`` (what the
+Properties: ``config`` (every device parameter, ``section.key``, and every estimator's,
+``estimators.NAME.KEY``), ``estimator_setup`` (what the
 estimators believed: tick, counts per rev, motor constants, inertia), ``run`` (scene, velocity
 source, estimators, passivity, seed); over a link, ``link`` at the end: the link's counters
 (frames, CRC errors, gaps, frames lost, timeouts, disconnects, ...) and latency.
@@ -62,7 +63,7 @@ from numpy.typing import NDArray
 
 from estimation import checks
 from estimation.errors import ConfigError
-from haptics.config import DeviceConfig
+from haptics.config import DeviceConfig, flat_config
 from haptics.contacts import ContactEvent, ContactTracker
 from haptics.link_stats import LINK_COLUMNS, LinkStats
 from haptics.safety import Fault
@@ -177,13 +178,9 @@ def sidecar_path(path: Path) -> Path:
 
 
 def _flatten(config: DeviceConfig) -> dict[str, Any]:
-    flat: dict[str, Any] = {}
-    for section, params in dataclasses.asdict(config).items():
-        if params is None:
-            continue
-        for key, value in params.items():
-            flat[f"{section}.{key}"] = value if not (isinstance(value, float) and math.isinf(value)) else str(value)
-    return flat
+    """The ``config`` property: :func:`haptics.config.flat_config`, an infinity as its string."""
+    return {key: str(value) if isinstance(value, float) and math.isinf(value) else value
+            for key, value in flat_config(config).items()}
 
 
 def _quat_xyzw(wxyz: np.ndarray) -> list[float]:

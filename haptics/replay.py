@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from estimation import EstimatorSetup, SampleBlock, make_estimator
 from estimation.errors import HapticsError
+from haptics.config import estimators_from_properties
 from haptics.planar.recording import PLANAR, planar_blueprint
 from haptics.recording import APPLICATION_ID, ROTARY, Layout, blueprint, sidecar_path
 from haptics.safety import Fault
@@ -236,8 +237,9 @@ def _first_line(error: BaseException) -> str:
 
 
 def reestimate(recording: Recording, name: str) -> dict[str, Any]:
-    """Run estimator ``name`` offline on the recorded samples of every axis; its error per
-    contact event.
+    """Run estimator ``name`` offline on the recorded samples of every axis, with the run's
+    parameters for it (the recorded ``estimators.NAME.KEY``, defaults where a recording has
+    none); its error per contact event.
 
     Returns the estimator's rms error against the recorded true speed during each contact (over
     both axes of a planar recording), beside the encoder difference's (run offline too), and,
@@ -246,12 +248,16 @@ def reestimate(recording: Recording, name: str) -> dict[str, Any]:
     as the loop treated them (reset, 0); a planar loop refuses both axes' samples together.
     """
     setup = recording.estimator_setup()
+    params = estimators_from_properties(recording.config)
     ratio = recording.config["mechanism.transmission_ratio"]
     faulty = recording.faulty_samples()
     axes = range(recording.axes)
-    offline = [make_estimator(name, setup).estimate(recording.samples(axis), faulty=faulty) / ratio for axis in axes]
-    encoder = [make_estimator("encoder", setup).estimate(recording.samples(axis), faulty=faulty) / ratio
-               for axis in axes]
+
+    def offline_speeds(estimator: str) -> list[NDArray[np.float64]]:
+        return [make_estimator(estimator, setup, params.of(estimator)).estimate(recording.samples(axis), faulty=faulty)
+                / ratio for axis in axes]
+
+    offline, encoder = offline_speeds(name), offline_speeds("encoder")
     truth = [recording.speed("true", axis) for axis in axes]
 
     def rms(estimate: list[NDArray[np.float64]], window: slice) -> float:

@@ -45,7 +45,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from estimation import Estimator, make_estimator
+from estimation import Estimator
 from estimation.errors import ConfigError
 from haptics.contacts import ContactTracker
 from haptics.driver import DriveMode, clip
@@ -211,7 +211,9 @@ class PlanarLoop:
         self.dt_s = config.simulation.tick_s
         setup = config.estimator_setup()
         self.names = self.params.estimator_order()
-        self.estimators: list[list[Estimator]] = [[make_estimator(n, setup) for n in self.names] for _ in range(2)]
+        # each axis its own estimators, with the configuration's parameters for them
+        self.estimators: list[list[Estimator]] = [[config.make_estimator(n, setup) for n in self.names]
+                                                  for _ in range(2)]
         self._observer_index = self.names.index(self.params.observer_velocity or self.params.velocity)
         m, mech, drv = config.motor, config.mechanism, config.driver
         self._ratio = mech.transmission_ratio

@@ -16,6 +16,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from estimation import estimator_names
+from haptics.loop import LoopParams
 from haptics.recording import SIGNALS, RecordingParams, sidecar_path
 from haptics.replay import ReplayError, read_recording, reestimate
 from haptics.scenarios import scenario
@@ -271,3 +272,24 @@ def test_replay_command_line(recorded):
     assert event.returncode == 0 and "no display here" in event.stdout and "tick 2611" in event.stdout
     bad = haptics("replay", str(path), "--event", "7")
     assert bad.returncode == 2 and "event = 7: expected an event index from 0 to 1" in bad.stderr
+
+
+def test_offline_reestimation_uses_the_recorded_estimator_parameters(tmp_path):
+    """A run whose fused estimator is tuned away from its defaults replays bit for bit: the
+    recording keeps every estimator's parameters and the replay builds it with them."""
+    import dataclasses
+
+    from estimation import FusedParams, make_estimator
+
+    sc = scenario("wall")
+    tuned = FusedParams(load_noise_Nm2_s=1e-4)
+    assert tuned != FusedParams()
+    config = dataclasses.replace(sc.device, estimators=sc.device.estimators.replaced({"fused": tuned}))
+    sc.loop(LoopParams(shadows=("fused",)), config=config, recording=RecordingParams(path=tmp_path / "f.rrd")).run(1.0)
+    rec = read_recording(tmp_path / "f.rrd")
+    assert rec.config["estimators.fused.load_noise_Nm2_s"] == 1e-4
+    assert reestimate(rec, "fused")["max_abs_difference_from_live_rad_s"] == 0.0
+    ratio = rec.config["mechanism.transmission_ratio"]
+    fused = make_estimator("fused", rec.estimator_setup())
+    default = fused.estimate(rec.samples(), faulty=rec.faulty_samples()) / ratio
+    assert np.abs(default - rec.speed("fused")).max() > 0.1  # the defaults would not have replayed it

@@ -259,3 +259,25 @@ def test_the_recording_figure_draws_the_file_read_back(puck, tmp_path):
     path, _, _ = puck
     png = write_recording_figure([(path, 560)], tmp_path)
     assert png == tmp_path / "recording.png" and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_offline_reestimation_uses_the_recorded_estimator_parameters(tmp_path):
+    """Each axis's fused estimator tuned away from its defaults: the loop builds both with the
+    configuration's parameters, and the replay rebuilds them from the recording's."""
+    import dataclasses
+
+    from estimation import FusedParams, make_estimator
+
+    sc = planar_scenario("planar-wall")
+    config = dataclasses.replace(sc.device, estimators=sc.device.estimators.replaced(
+        {"fused": FusedParams(load_noise_Nm2_s=1e-4)}))
+    loop = sc.loop(LoopParams(shadows=("fused",)), config=config, recording=RecordingParams(path=tmp_path / "f.rrd"))
+    loop.run(1.0)
+    rec = read_recording(tmp_path / "f.rrd")
+    assert reestimate(rec, "fused")["max_abs_difference_from_live_rad_s"] == 0.0
+    ratio = rec.config["mechanism.transmission_ratio"]
+    for axis in (0, 1):
+        default = make_estimator("fused", rec.estimator_setup()).estimate(rec.samples(axis),
+                                                                          faulty=rec.faulty_samples()) / ratio
+        # the defaults would not replay it: 0.11 to 0.12 rad/s apart at most, of speeds up to 0.57 rad/s
+        assert np.abs(default - rec.speed("fused", axis)).max() > 0.05
