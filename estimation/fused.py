@@ -105,7 +105,11 @@ class FusedParams:
     ----------
     load_noise_Nm2_s:
         S_L, spectral density of the load torque's random walk, N^2 m^2 / s: larger follows a
-        load-driven speed change faster and lets more encoder quantisation through.
+        load-driven speed change faster and lets more encoder quantisation through. The default
+        follows a hand on the handle: with it as the source, the ``wall`` scene's wall stays
+        passive (true port energy +0.047 mJ, rms error 0.108 rad/s), where 1e-6 (the quietest at
+        held speeds, 0.085-0.155 rad/s of noise against 0.21-0.39) lags the hand's pushes and the
+        wall gives back more energy than it took (-0.881 mJ, 0.312 rad/s).
     offset_noise_V2_s:
         S_v, spectral density of the voltage disturbance's random walk, V^2 / s.
     current_noise_A, voltage_noise_V:
@@ -117,7 +121,7 @@ class FusedParams:
         Forgetting time of the adaptation's least squares (> 0).
     """
 
-    load_noise_Nm2_s: float = 1e-6
+    load_noise_Nm2_s: float = 1e-4
     offset_noise_V2_s: float = 1e-4
     current_noise_A: float = 0.019
     voltage_noise_V: float = 0.0061

@@ -139,7 +139,7 @@ def test_command_line_prints_a_loadable_default_config(tmp_path):
 
 # -- the estimators' tables ------------------------------------------------------------------------
 
-FUSED_1E4 = "[estimators.fused]\nload_noise_Nm2_s = 1e-4\n"
+FUSED_1E6 = "[estimators.fused]\nload_noise_Nm2_s = 1e-6\n"
 
 
 def with_estimators(cfg: DeviceConfig, **params) -> DeviceConfig:
@@ -151,7 +151,7 @@ def test_estimator_tables_round_trip(tmp_path):
     """Every kind of value an estimator takes (float, int, string, boolean, an infinite cut-off)
     is written by haptics config and read back equal."""
     cfg = with_estimators(DeviceConfig(hand=HandParams()),
-                          fused=FusedParams(load_noise_Nm2_s=1e-4, adapt_resistance=False),
+                          fused=FusedParams(load_noise_Nm2_s=1e-6, adapt_resistance=False),
                           current=CurrentModelParams(cutoff_Hz=math.inf, order=2),
                           foaw=FoawParams(window_max=8, fit="best"),
                           kalman_cv=KalmanCVParams(process_noise_rad2_s3=250.0))
@@ -162,22 +162,22 @@ def test_estimator_tables_round_trip(tmp_path):
 
 
 def test_an_estimator_table_gives_only_the_keys_it_changes(tmp_path):
-    cfg = load_config(write(tmp_path, FUSED_1E4))
-    assert cfg.estimators.fused == FusedParams(load_noise_Nm2_s=1e-4)
-    assert cfg == with_estimators(DeviceConfig(), fused=FusedParams(load_noise_Nm2_s=1e-4))
+    cfg = load_config(write(tmp_path, FUSED_1E6))
+    assert cfg.estimators.fused == FusedParams(load_noise_Nm2_s=1e-6)
+    assert cfg == with_estimators(DeviceConfig(), fused=FusedParams(load_noise_Nm2_s=1e-6))
 
 
 def test_estimator_keys_left_out_come_from_the_base(tmp_path):
     base = with_estimators(DeviceConfig(), fused=FusedParams(offset_noise_V2_s=1e-3), levant=LevantParams(
         accel_bound_rad_s2=2000.0))
-    cfg = load_config(write(tmp_path, FUSED_1E4), base=base)
-    assert cfg.estimators.fused == FusedParams(load_noise_Nm2_s=1e-4, offset_noise_V2_s=1e-3)
+    cfg = load_config(write(tmp_path, FUSED_1E6), base=base)
+    assert cfg.estimators.fused == FusedParams(load_noise_Nm2_s=1e-6, offset_noise_V2_s=1e-3)
     assert cfg.estimators.levant == base.estimators.levant
 
 
 def test_a_configuration_with_estimator_parameters_pickles_and_hashes():
     """The Z-width sweep ships configurations to worker processes and keys on them."""
-    cfg = with_estimators(DeviceConfig(), fused=FusedParams(load_noise_Nm2_s=1e-4))
+    cfg = with_estimators(DeviceConfig(), fused=FusedParams(load_noise_Nm2_s=1e-6))
     copy = pickle.loads(pickle.dumps(cfg))
     assert copy == cfg and hash(copy) == hash(cfg) and copy != DeviceConfig()
 
@@ -240,10 +240,10 @@ def test_recorded_estimator_parameters_read_back(tmp_path):
     """A recording keeps the configuration flat (an infinity as the string "inf"); the replay's
     parameters come back from it equal, and a recording from before they were kept gives the
     defaults its run used."""
-    cfg = with_estimators(DeviceConfig(), fused=FusedParams(load_noise_Nm2_s=1e-4),
+    cfg = with_estimators(DeviceConfig(), fused=FusedParams(load_noise_Nm2_s=1e-6),
                           current_integral=CurrentModelParams(cutoff_Hz=math.inf))
     flat = flat_config(cfg)
-    assert flat["estimators.fused.load_noise_Nm2_s"] == 1e-4 and flat["motor.resistance_ohm"] == 2.32
+    assert flat["estimators.fused.load_noise_Nm2_s"] == 1e-6 and flat["motor.resistance_ohm"] == 2.32
     recorded = {k: str(v) if isinstance(v, float) and math.isinf(v) else v for k, v in flat.items()}
     assert estimators_from_properties(recorded) == cfg.estimators
     before = {k: v for k, v in recorded.items() if not k.startswith("estimators.")}

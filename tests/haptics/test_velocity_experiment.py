@@ -97,15 +97,18 @@ def test_lowest_resolved_follows_the_criterion(quick):
     assert quick.lowest_resolved_rev_s["encoder-window"] == 0.2
 
 
-def test_a_model_based_estimator_is_late_only_on_motion_its_model_does_not_know(quick):
+def test_the_fused_filter_follows_motion_its_model_does_not_know(quick):
     """The fused filter predicts voltage-driven motion (its input), so on the sinusoidal command its
-    delay is within a tick of none; a load torque it only learns from the encoder, through its
-    random-walk load state, as a constant-acceleration Kalman filter does: on the 20 Hz speed swing
-    of the dynamometer it is late by more than half a tick."""
+    delay is within half a tick of none. A load torque it learns only from the encoder, through its
+    random-walk load state (a constant-acceleration Kalman filter's way): at the default S_L = 1e-4
+    N^2 m^2/s, tuned for a hand on the handle, that too is within half a tick on the 20 Hz speed swing
+    of the dynamometer, and with less error than the encoder difference, which is as prompt but
+    carries the quantisation's noise."""
     sine = quick.sine[0]["estimators"]["fused"]
-    load = next(r for r in quick.load if r["frequency_Hz"] == 20.0)["estimators"]["fused"]
+    load = next(r for r in quick.load if r["frequency_Hz"] == 20.0)["estimators"]
     assert abs(sine["delay_ms"]) < 0.5
-    assert load["delay_ms"] > 0.5
+    assert abs(load["fused"]["delay_ms"]) < 0.5
+    assert load["fused"]["rms_error_rad_s"] < load["encoder"]["rms_error_rad_s"]
 
 
 def test_bad_experiment_values():
