@@ -280,3 +280,20 @@ def test_offline_reestimation_uses_the_recorded_estimator_parameters(tmp_path):
         default = make_estimator("fused", rec.estimator_setup()).estimate(rec.samples(axis),
                                                                           faulty=rec.faulty_samples()) / ratio
         assert not np.array_equal(default, rec.speed("fused", axis))  # the defaults would not replay it
+
+
+def test_offline_reestimation_equals_the_live_estimates_across_faults(tmp_path):
+    """Faulty samples reset both axes' live estimators; the replay does the same on both axes from
+    the recorded fault codes."""
+    from haptics.faults import FaultyDevice, Injection
+
+    loop = planar_scenario("planar-wall").loop(recording=RecordingParams(path=tmp_path / "faults.rrd"))
+    loop.device = FaultyDevice(loop.device, {700: Injection.CURRENT_SATURATED, 1500: Injection.NAN_CURRENT})
+    result = loop.run(2.0)
+    assert [(tick, fault.label) for tick, fault in result.faults] == [(700, "current saturated"),
+                                                                      (1500, "non finite sample")]
+    rec = read_recording(tmp_path / "faults.rrd")
+    assert [(f["tick"], f["kind"]) for f in rec.faults] == [(700, "current saturated"), (1500, "non finite sample")]
+    assert np.flatnonzero(rec.faulty_samples()).tolist() == [700, 1500]
+    for name in rec.estimators:
+        assert reestimate(rec, name)["max_abs_difference_from_live_rad_s"] == 0.0, name
