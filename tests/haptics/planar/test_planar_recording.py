@@ -79,6 +79,23 @@ def test_every_signal_has_one_row_per_tick(maze):
     assert RrdReader(path).blueprints()
 
 
+def test_the_blueprint_shows_the_plane_in_2d_beside_the_plots(maze):
+    path, _, _ = maze
+    reader = RrdReader(path)
+    [store] = reader.blueprints()
+    views = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for chunk in reader.stream(store=store):
+            batch = chunk.to_record_batch()
+            if "ViewBlueprint:class_identifier" in batch.schema.names:
+                views[batch.column("ViewBlueprint:space_origin").to_pylist()[0][0]] = batch.column(
+                    "ViewBlueprint:class_identifier").to_pylist()[0][0]
+    assert views.pop("/") == "2D" and views.pop("events") == "TextLog"
+    assert views == {entity: "TimeSeries" for entity in ("signals/coupling", "signals/speed", "signals/torque",
+                                                         "signals/energy", "signals/end_effector", "signals/state")}
+
+
 def test_the_signals_are_the_runs(maze):
     path, _, result = maze
     rec = read_recording(path)
