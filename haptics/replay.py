@@ -285,11 +285,9 @@ def format_events(recording: Recording, offline: dict[str, Any] | None = None) -
     planar = recording.layout is PLANAR
     lines = [f"{recording.path}: {run['scene']}, {recording.ticks} ticks, velocity {run['velocity']}, "
              f"{len(recording.events)} contact events, {len(recording.faults)} faults"]
-    head = f"{'event':>5} {'onset tick':>10} {'time s':>7} {'dur s':>6} " + (
-        f"{'peak N':>7} {'stretch mm':>10} " if planar else "") + \
-        f"{'peak mN m':>9} {'depth mrad':>10} {'in mJ':>7} {'out mJ':>7} {'pc ticks':>8}  " \
-        f"rms error of {run['velocity']} rad/s"
-    lines.append(head)
+    plane_head = f"{'peak N':>7} {'stretch mm':>10} " if planar else ""
+    lines.append(f"{'event':>5} {'onset tick':>10} {'time s':>7} {'dur s':>6} {plane_head}{'peak mN m':>9} "
+                 f"{'depth mrad':>10} {'in mJ':>7} {'out mJ':>7} {'pc ticks':>8}  rms error of {run['velocity']} rad/s")
     dt = recording.config["simulation.tick_s"]
     for e in recording.events:
         err = e.get(f"error_rms.{run['velocity']}")
