@@ -47,14 +47,14 @@ import rerun.blueprint as rrb
 from numpy.typing import NDArray
 
 from haptics.contacts import ContactEvent, ContactTracker
-from haptics.link_stats import LinkStats
-from haptics.planar.coupling import CouplingParams
-from haptics.planar.device import PlanarDeviceParams
 from haptics.planar.kinematics import FiveBar
 from haptics.recording import BlockRecorder, Layout, RecordingParams, time_panel
-from haptics.safety import Fault
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # annotations only: a replay needs neither pymunk nor the device
+    from haptics.link_stats import LinkStats
+    from haptics.planar.coupling import CouplingParams
+    from haptics.planar.device import PlanarDeviceParams
+    from haptics.safety import Fault
     from scenes.planar_worlds import PlanarWorld
 
 __all__ = ["PLANAR", "PLANAR_SIGNALS", "PlanarRecorder", "planar_blueprint"]
