@@ -31,9 +31,9 @@ def test_an_unknown_name_or_a_parameter_of_the_wrong_class_is_refused():
 
 
 def test_replaced_changes_only_the_named_estimators():
-    tuned = EstimatorParams().replaced({"fused": FusedParams(load_noise_Nm2_s=1e-4)})
-    assert tuned.fused.load_noise_Nm2_s == 1e-4
-    assert tuned == EstimatorParams(fused=FusedParams(load_noise_Nm2_s=1e-4)) != EstimatorParams()
+    tuned = EstimatorParams().replaced({"fused": FusedParams(load_noise_Nm2_s=1e-6)})
+    assert tuned.fused.load_noise_Nm2_s == 1e-6
+    assert tuned == EstimatorParams(fused=FusedParams(load_noise_Nm2_s=1e-6)) != EstimatorParams()
 
 
 def test_an_infinite_cut_off_is_no_filter(setup, noisy_block):
