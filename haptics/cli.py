@@ -262,12 +262,12 @@ def _replay(args: argparse.Namespace) -> int:
         import subprocess
         import tempfile
 
-        from haptics.recording import APPLICATION_ID, blueprint
+        from haptics.recording import APPLICATION_ID
 
         release = events[args.event]["release_tick"]
         end = recording.ticks if release < 0 else release
         layout = Path(tempfile.mkdtemp()) / f"event{args.event}.rbl"
-        blueprint((max(0, tick - 200), end + 200)).save(APPLICATION_ID, layout)
+        recording.blueprint((max(0, tick - 200), end + 200)).save(APPLICATION_ID, layout)
         subprocess.Popen([sys.executable, "-m", "rerun", str(args.file), str(layout)], start_new_session=True)
         print(f"viewer opened on {args.file} with ticks {max(0, tick - 200)} to {end + 200} selected: "
               f"event {args.event} starts at tick {tick}")
