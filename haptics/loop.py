@@ -33,8 +33,6 @@ of the torque held over the last tick on the true motion, beside the observer's 
 
 from __future__ import annotations
 
-import gc
-import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -49,6 +47,7 @@ from haptics.driver import DriveMode, clip
 from haptics.link_stats import LINK_COLUMNS, LinkStats
 from haptics.pacing import Pacer, timing_summary
 from haptics.passivity import PassivityController, PassivityParams
+from haptics.run_guard import GuardedRecorder, hold_collector, release_collector, tick_count
 from haptics.safety import Fault, SafetyParams, SafetySupervisor
 from scenes import Scene
 
@@ -282,11 +281,7 @@ class HapticLoop:
 
     def run(self, duration_s: float) -> RunResult:
         """Run ``duration_s`` of ticks from the device's and the scene's initial state."""
-        if not (isinstance(duration_s, int | float) and math.isfinite(duration_s) and duration_s > 0):
-            raise ConfigError("duration", duration_s, "a positive number of seconds")
-        n = round(duration_s / self.dt_s)
-        if n < 1:
-            raise ConfigError("duration", duration_s, f"at least one tick ({self.dt_s} s)")
+        n = tick_count(duration_s, self.dt_s)
         self.recording_error = ""
         device, scene, pc, safety, contacts = self.device, self.scene, self.passivity, self.safety, self.contacts
         link = self.link
@@ -340,11 +335,9 @@ class HapticLoop:
         check_sample, check_overrun, limit = safety.check_sample, safety.check_overrun, safety.command
         overran = False
 
-        gc_was_enabled = gc.isenabled()
-        # no collection inside the ticks, and none before them (10-20 ms a run for nothing): what
-        # exists is frozen, so a collection forced during the run stays short; unfrozen after it
-        gc.freeze()
-        gc.disable()
+        guard = None if recorder is None else GuardedRecorder(recorder)
+        record = None if guard is None else guard.tick
+        collector = hold_collector()
         try:
             # last before the first tick: a board starts streaming at its restart
             device.reset()
@@ -415,23 +408,16 @@ class HapticLoop:
                 contacts.update(k, scene.contact_depth_rad, tau, step, pc.alpha != 0.0)
                 tau_prev = tau
                 ticks = k + 1
-                if recorder is not None and not self.recording_error:
-                    try:
-                        recorder.tick(k)
-                    except Exception as error:  # a full disk must not stop the device: note it, go on
-                        self.recording_error = f"{type(error).__name__}: {error}"
+                if record is not None:
+                    record(k)
                 overran = pacer.end(k, started)
         finally:
             device.stop()
-            gc.unfreeze()
-            if gc_was_enabled:
-                gc.enable()
+            release_collector(collector)
             contacts.finish(ticks)
-            if recorder is not None and not self.recording_error:
-                try:
-                    recorder.finish(ticks)
-                except Exception as error:
-                    self.recording_error = f"{type(error).__name__}: {error}"
+            if guard is not None:
+                guard.finish(ticks)
+                self.recording_error = guard.error
         return RunResult(scene=scene.name, params=self.params, ticks=ticks, dt_s=self.dt_s,
                          columns={name: np.array(cols[name][:ticks]) for name in names},
                          counts=np.array(counts_col[:ticks], dtype=np.int64),

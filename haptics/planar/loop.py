@@ -37,7 +37,6 @@ joint angles' columns after the ticks (:meth:`~haptics.planar.kinematics.FiveBar
 
 from __future__ import annotations
 
-import gc
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
@@ -53,6 +52,7 @@ from haptics.loop import LoopParams
 from haptics.pacing import Pacer, timing_summary
 from haptics.passivity import PassivityController, PassivityParams
 from haptics.planar.device import PlanarDevice
+from haptics.run_guard import GuardedRecorder, hold_collector, release_collector, tick_count
 from haptics.safety import Fault, SafetySupervisor
 
 if TYPE_CHECKING:  # the recorder brings in rerun, which a run without recording need not import
@@ -240,11 +240,7 @@ class PlanarLoop:
 
     def run(self, duration_s: float) -> PlanarResult:
         """Run ``duration_s`` of ticks from the device's and the world's initial state."""
-        if not (isinstance(duration_s, int | float) and math.isfinite(duration_s) and duration_s > 0):
-            raise ConfigError("duration", duration_s, "a positive number of seconds")
-        n = round(duration_s / self.dt_s)
-        if n < 1:
-            raise ConfigError("duration", duration_s, f"at least one tick ({self.dt_s} s)")
+        n = tick_count(duration_s, self.dt_s)
         device, renderer, contacts, contacts_task = self.device, self.renderer, self.contacts, self.contacts_task
         dp = device.params
         device.reset()
@@ -315,12 +311,9 @@ class PlanarLoop:
         active_fault = Fault.NONE
         overran = False
 
-        gc_was_enabled = gc.isenabled()
-        # no collection inside the ticks, and none before them (it would only cost time: 14 ms a run
-        # with this package's imports); what exists is frozen, so a collection forced during the run
-        # stays short, and the collector takes it up again after the run
-        gc.freeze()
-        gc.disable()
+        guard = None if recorder is None else GuardedRecorder(recorder)
+        record = None if guard is None else guard.tick
+        collector = hold_collector()
         try:
             pacer.start()
             for k in range(n):
@@ -442,24 +435,17 @@ class PlanarLoop:
                 contacts_task.update(k, stretch, math.sqrt(fx * fx + fy * fy), step, pc_active)
                 tau0_prev, tau1_prev = tau0, tau1
                 ticks = k + 1
-                if recorder is not None and not self.recording_error:
-                    try:
-                        recorder.tick(k)
-                    except Exception as error:  # a full disk must not stop the device: note it, go on
-                        self.recording_error = f"{type(error).__name__}: {error}"
+                if record is not None:
+                    record(k)
                 overran = pacer.end(k, started)
         finally:
             device.stop()
-            gc.unfreeze()
-            if gc_was_enabled:
-                gc.enable()
+            release_collector(collector)
             contacts.finish(ticks)
             contacts_task.finish(ticks)
-            if recorder is not None and not self.recording_error:
-                try:
-                    recorder.finish(ticks)
-                except Exception as error:
-                    self.recording_error = f"{type(error).__name__}: {error}"
+            if guard is not None:
+                guard.finish(ticks)
+                self.recording_error = guard.error
         filled = {name: np.array(cols[name][:ticks], dtype=np.float64) for name in names}
         filled.update(zip(_TRUE_POSITION, kin.positions(filled["true_q0_rad"], filled["true_q1_rad"]), strict=True))
         return PlanarResult(

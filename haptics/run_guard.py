@@ -1,0 +1,80 @@
+"""What every loop's run does around its ticks, rotary or planar: the run's length checked, the
+garbage collector held off while the ticks run, and a recorder whose failure (a full disk) stops
+the recording, not the device.
+"""
+
+from __future__ import annotations
+
+import gc
+import math
+from typing import Protocol
+
+from estimation.errors import ConfigError
+
+__all__ = ["GuardedRecorder", "hold_collector", "release_collector", "tick_count"]
+
+
+def tick_count(duration_s: float, dt_s: float) -> int:
+    """The number of ticks of ``dt_s`` in ``duration_s``.
+
+    Raises
+    ------
+    ConfigError
+        (key ``duration``) unless ``duration_s`` is a positive number of at least one tick.
+    """
+    if not (isinstance(duration_s, int | float) and math.isfinite(duration_s) and duration_s > 0):
+        raise ConfigError("duration", duration_s, "a positive number of seconds")
+    n = round(duration_s / dt_s)
+    if n < 1:
+        raise ConfigError("duration", duration_s, f"at least one tick ({dt_s} s)")
+    return n
+
+
+def hold_collector() -> bool:
+    """Hold the garbage collector off for a run's ticks; returns whether it was enabled, for
+    :func:`release_collector`. No collection is forced first (10-20 ms a run for nothing): what
+    exists is frozen, so a collection forced during the ticks stays short."""
+    was_enabled = gc.isenabled()
+    gc.freeze()
+    gc.disable()
+    return was_enabled
+
+
+def release_collector(was_enabled: bool) -> None:
+    """Unfreeze what :func:`hold_collector` froze and restore the collector."""
+    gc.unfreeze()
+    if was_enabled:
+        gc.enable()
+
+
+class _Recorder(Protocol):
+    def tick(self, k: int) -> None: ...
+
+    def finish(self, ticks: int) -> None: ...
+
+
+class GuardedRecorder:
+    """A recorder whose first failure is kept in :attr:`error` and ends the recording; the run goes on."""
+
+    def __init__(self, recorder: _Recorder) -> None:
+        self._recorder = recorder
+        #: Why recording stopped ("" while it goes on).
+        self.error = ""
+
+    def tick(self, k: int) -> None:
+        """Record tick ``k`` (nothing once recording has failed)."""
+        if self.error:
+            return
+        try:
+            self._recorder.tick(k)
+        except Exception as error:  # a full disk must not stop the device: note it, go on
+            self.error = f"{type(error).__name__}: {error}"
+
+    def finish(self, ticks: int) -> None:
+        """Close the recording after ``ticks`` ticks (nothing once recording has failed)."""
+        if self.error:
+            return
+        try:
+            self._recorder.finish(ticks)
+        except Exception as error:
+            self.error = f"{type(error).__name__}: {error}"
