@@ -15,10 +15,11 @@ __all__ = ["add_parsers"]
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register this module's subcommands on ``sub``."""
     from haptics.cli import _seed
-    from haptics.scenarios import SCENARIOS
+    from haptics.scenarios import ROTARY_SCENARIOS
 
     em = sub.add_parser("emulate", help="run a device board emulator on a pseudo-terminal (prints its port)")
-    em.add_argument("scene", choices=SCENARIOS, help="the scenario whose device and scripted hand the board runs")
+    em.add_argument("scene", choices=ROTARY_SCENARIOS,
+                    help="the rotary scenario whose device and scripted hand the board runs")
     em.add_argument("--config", type=Path, help="device TOML file; its sections replace the scenario's device's")
     em.add_argument("--seed", type=_seed, default=0, help="seed of the sensors' noise (default: %(default)s)")
     em.add_argument("--axes", type=int, default=1, help="motor axes, 1 or 2 (default: %(default)s)")

@@ -38,7 +38,6 @@ pseudo-terminal) is what a host reconnects to.
 from __future__ import annotations
 
 import enum
-import errno
 import math
 import os
 import select
@@ -341,9 +340,7 @@ class BoardEmulator:
                 return
             try:
                 data = os.read(self._master, 4096)
-            except OSError as error:  # EIO: no process has the port open now
-                if error.errno not in (errno.EIO, errno.EAGAIN):
-                    raise
+            except OSError:  # EIO: no process has the port open now; any other error: the byte is lost, go on
                 time.sleep(max(0, deadline_ns - time.perf_counter_ns()) * 1e-9)
                 return
             parser.feed(data)

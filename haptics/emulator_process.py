@@ -10,6 +10,7 @@ import json
 import signal
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -45,21 +46,35 @@ class EmulatorProcess:
         self.counters: dict[str, Any] = {}
 
     def __enter__(self) -> EmulatorProcess:
-        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # stderr to a file: a pipe nobody reads while the board runs could fill and block it
+        self._stderr = tempfile.TemporaryFile(mode="w+")
+        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=self._stderr, text=True)
         line = self.proc.stdout.readline()
         if not line.startswith("port: "):
-            error = self.proc.communicate(timeout=10)[1].strip().splitlines()
+            self._wait()
+            self._stderr.seek(0)
+            error = self._stderr.read().strip().splitlines()
+            self._stderr.close()
             raise HapticsError(f"the emulator did not start: {error[-1] if error else line!r}")
         self.port = line.split(": ", 1)[1].strip()
         return self
 
+    def _wait(self) -> str:
+        """The rest of the emulator's output once it has ended (killed if it does not within 10 s)."""
+        try:
+            out, _ = self.proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, _ = self.proc.communicate()
+        return out
+
     def stop(self) -> dict[str, Any]:
-        """SIGINT, wait, and the emulator's counters."""
+        """SIGINT, wait, and the emulator's counters (empty if it ended without printing them)."""
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)
-        out, _ = self.proc.communicate(timeout=10)
-        lines = out.strip().splitlines()
-        self.counters = json.loads(lines[-1]) if lines else {}
+        lines = self._wait().strip().splitlines()
+        self._stderr.close()
+        self.counters = json.loads(lines[-1]) if lines and lines[-1].startswith("{") else {}
         return self.counters
 
     def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,

@@ -41,12 +41,15 @@ def link_loop(sc: Scenario, port: str, params: LoopParams, *, config: DeviceConf
     Raises
     ------
     ConfigError
-        If the port does not open, no board answers, or the board is not ``config``.
+        If ``sc`` is not a rotary scenario (a planar one), the port does not open, no board
+        answers, or the board is not ``config``.
     """
+    if not isinstance(sc, Scenario):
+        raise ConfigError("device", f"serial:{port}", f"sim for {sc.name}: a board runs the rotary scenes")
     device = SerialDevice(port, config, link)
     try:
         return sc.loop(params, config=config, recording=recording, properties={"device": f"serial:{port}"},
                        device=device)
-    except ConfigError:
+    except BaseException:
         device.close()
         raise

@@ -35,7 +35,7 @@ from scenes import Damper, DamperParams, Scene, SteerByWire, VehicleParams, Wall
 if TYPE_CHECKING:
     from haptics.recording import RecordingParams
 
-__all__ = ["SCENARIOS", "Scenario", "scenario"]
+__all__ = ["ROTARY_SCENARIOS", "SCENARIOS", "Scenario", "scenario"]
 
 
 @dataclass(frozen=True)
@@ -136,5 +136,7 @@ def scenario(name: str, *, vehicle_speed_m_s: float = 20.0, maneuver: str = "sin
     raise ConfigError("scene", name, f"one of {', '.join(SCENARIOS)}")
 
 
+#: The rotary scenarios' names (a device board runs these).
+ROTARY_SCENARIOS = ("wall", "damper", "viscous-region", "steer-by-wire")
 #: The scenario names.
-SCENARIOS = ("wall", "damper", "viscous-region", "steer-by-wire", *PLANAR_SCENARIOS)
+SCENARIOS = (*ROTARY_SCENARIOS, *PLANAR_SCENARIOS)

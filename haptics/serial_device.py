@@ -363,13 +363,15 @@ class SerialDevice:
         frame, arrived = item
         queue = self._queue
         event = LinkEvent.NONE
+        skipped = 0
         if len(queue) > self.params.max_backlog:
             # fallen behind: the newest frame, the others are skipped
             while queue:
                 newer = queue.popleft()
                 if newer[0].kind == p.MessageType.STATUS:
-                    link.frames_skipped += 1
+                    skipped += 1
                     frame, arrived = newer
+            link.frames_skipped += skipped
             event = LinkEvent.BEHIND
         backlog = len(queue)
         if len(frame.payload) != p.status_length(self.n_joints):  # another board's frame: not ours
@@ -394,7 +396,8 @@ class SerialDevice:
             link.frames_lost += lost
             event = LinkEvent.CRC_ERROR if self._parser.crc_errors > self._crc_seen else LinkEvent.GAP
         elif event is LinkEvent.BEHIND:
-            link.frames_lost += (seq - expected) & 0xFFFF
+            # the sequence numbers jumped over the frames skipped (received) and any lost on the wire
+            link.frames_lost += ((seq - expected) & 0xFFFF) - skipped
         self._crc_seen = self._parser.crc_errors
         self._seq = seq
         if flags & p.WATCHDOG:

@@ -3,7 +3,7 @@
 One tick, in order (``PlanarLoop.run``):
 
 1. read both motors' samples; safety checks each (one supervisor per axis; a fault on either
-   axis zeroes both, and the faulty axis's estimators are reset);
+   axis zeroes both, and both axes' estimators are reset: the end effector's velocity needs both);
 2. per axis, the velocity source and the shadows estimate the motor's speed;
 3. the joint angles (home plus the encoder's count) give the end effector ``p`` through the
    forward kinematics, and the source's joint speeds its velocity ``v = J(q) qdot_hat``;
@@ -205,6 +205,8 @@ class PlanarLoop:
         self.device = device
         self.renderer = renderer
         self.params = params or LoopParams()
+        if self.params.clock == "board":  # the simulated pantograph has no clock of its own
+            raise ConfigError("clock", "board", "a device with its own clock (a board: --device serial:PORT)")
         self.name = name
         self.substeps = substeps
         config = device.params.motors

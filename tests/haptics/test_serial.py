@@ -55,10 +55,14 @@ def test_handshake_then_two_seconds_at_1kHz_with_under_half_a_percent_lost(board
     assert np.allclose(steps, np.round(steps / 1e-3) * 1e-3, atol=1e-9) and steps.min() > 0.5e-3
     # the scripted hand presses into the wall once in 2 s (onset at tick 611 on the simulated
     # device): the wall pushes back with the simulated device's tens of mN m
-    assert r.contacts.events and 0.03 < r.summary()["contacts"]["peak_torque_Nm"] <= 0.0702
+    # (never more than the driver's current limit through K and the ratio: 70.2 mN m)
+    device = WALL.device
+    ratio_K = device.mechanism.transmission_ratio * device.motor.torque_constant_NmA
+    limit = device.driver.current_limit_A * ratio_K
+    assert r.contacts.events and 0.03 < r.summary()["contacts"]["peak_torque_Nm"] <= limit * (1 + 1e-12)
     # every command carried the loop's torque: a tick's command is its torque through N K
     cmd = r.columns["command"]
-    assert np.allclose(cmd, r.columns["tau_Nm"] / (WALL.device.motor.torque_constant_NmA), rtol=1e-12)
+    assert np.allclose(cmd, r.columns["tau_Nm"] / ratio_K, rtol=1e-12)
     # every command was acknowledged: at least one latency per tick that wrote one
     assert link["latency_us"]["median"] > 0
 
@@ -148,6 +152,18 @@ def test_command_line_run_over_the_link(board):
 ])
 def test_command_line_bad_device_arguments(args, message, capsys):
     assert main(["run", "wall", "--duration", "0.01", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("haptics: error: ") and message in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["run", "planar-wall", "--device", "serial:/nonexistent/port"],
+     "device = 'serial:/nonexistent/port': expected sim for planar-wall: a board runs the rotary scenes"),
+    (["run", "planar-wall", "--clock", "board"], "clock = 'board': expected a device with its own clock"),
+])
+def test_a_planar_scene_is_refused_a_board_and_its_clock(args, message, capsys):
+    """The board protocol's loop is the rotary one; the refusal comes before any port is opened."""
+    assert main([*args, "--duration", "0.01"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("haptics: error: ") and message in err and err.count("\n") == 1
 
