@@ -66,8 +66,10 @@ def test_bisection_finds_the_criterions_stiffness_of_the_eigenvalues():
     m = measure_max_stiffness(0.0, ideal_device(b, T), k_start_Nm_rad=0.1, rtol=2e-3)
     assert m.stable_Nm_rad < m.unstable_Nm_rad < 1.002 * m.stable_Nm_rad
     # the bracket holds the criterion's K; the windows' rms ratio measures the dominant mode's rate
-    # (the other eigenvalue decays at hundreds of 1/s, gone by the early window): to 0.1 %
+    # (the other eigenvalue decays at hundreds of 1/s, gone by the early window): to 0.1 %, plus the
+    # bisection's 0.2 % bracket
     assert m.stable_Nm_rad == pytest.approx(criterion, rel=3e-3)
+    # the issue's 5 % against the eigenvalue bound (the criterion's -0.5 /s margin is 1.3 % of it)
     assert m.stable_Nm_rad == pytest.approx(bound, rel=0.05)
     assert m.growth_at_stable_per_s == pytest.approx(-0.5, abs=0.05)
 
