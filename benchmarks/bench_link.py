@@ -78,15 +78,14 @@ def codec_block(frames: list[bytes]) -> int:
     parser = p.FrameParser()
     feed, next_frame = parser.feed, parser.next_frame
     head, axis = p.STATUS_HEAD.unpack_from, p.STATUS_AXIS.unpack_from
-    encode_frame, encode_command = p.encode_frame, p.encode_command
+    fill = p.CommandFrame(1).fill  # the host's COMMAND, built in place as SerialDevice.write does
     modes, values = [p.MODE_CURRENT], [0]
     flags = p.ENABLE | p.KICK
-    command = p.MessageType.COMMAND
     with gc_paused():
         t0 = time.perf_counter_ns()
         for seq, data in enumerate(frames):
             values[0] = seq
-            encode_frame(command, seq, encode_command(flags, modes, values))
+            fill(seq, flags, modes, values)
             feed(data)
             frame = next_frame()
             head(frame.payload)

@@ -52,7 +52,8 @@ from typing import NamedTuple
 from estimation.errors import HapticsError
 
 __all__ = [
-    "LENGTHS", "PROTOCOL_VERSION", "SYNC", "BoardInfo", "Frame", "FrameParser", "MessageType", "ProtocolError",
+    "LENGTHS", "PROTOCOL_VERSION", "SYNC", "BoardInfo", "CommandFrame", "Frame", "FrameParser", "MessageType",
+    "ProtocolError",
     "crc16", "decode_info", "encode_command", "encode_frame", "encode_info", "encode_status", "status_length",
     "wrap_int32",
 ]
@@ -61,6 +62,7 @@ PROTOCOL_VERSION = 1
 SYNC = b"\xaa\x55"
 HEADER = struct.Struct("<2sBBH")
 CRC = struct.Struct("<H")
+_SEQ = struct.Struct("<H")
 #: Bytes around a payload: header and CRC.
 OVERHEAD = HEADER.size + CRC.size
 
@@ -265,6 +267,31 @@ def encode_command(flags: int, modes: list[int], values: list[int]) -> bytes:
     for mode, value in zip(modes, values, strict=True):
         out += COMMAND_AXIS.pack(mode, value)
     return out
+
+
+class CommandFrame:
+    """A COMMAND frame for ``axes`` axes built in place, for a host's 1 kHz writes: one buffer, no
+    new bytes per tick. :meth:`fill` gives the same bytes as ``encode_frame(COMMAND, seq,
+    encode_command(flags, modes, values))`` (tested)."""
+
+    def __init__(self, axes: int) -> None:
+        n = COMMAND_HEAD.size + axes * COMMAND_AXIS.size
+        self.buffer = bytearray(HEADER.size + n + CRC.size)
+        HEADER.pack_into(self.buffer, 0, SYNC, MessageType.COMMAND, n, 0)
+        self._body = memoryview(self.buffer)[2:HEADER.size + n]  # what the CRC covers
+        self._crc_at = HEADER.size + n
+        self._axes = range(axes)
+
+    def fill(self, seq: int, flags: int, modes: list[int], values: list[int]) -> bytearray:
+        """The frame with this sequence number, flags and per-axis modes and values."""
+        buf = self.buffer
+        _SEQ.pack_into(buf, 4, seq & 0xFFFF)
+        COMMAND_HEAD.pack_into(buf, HEADER.size, flags)
+        at = HEADER.size + COMMAND_HEAD.size
+        for j in self._axes:
+            COMMAND_AXIS.pack_into(buf, at + j * COMMAND_AXIS.size, modes[j], values[j])
+        CRC.pack_into(buf, self._crc_at, binascii.crc_hqx(self._body, 0xFFFF))
+        return buf
 
 
 def wrap_int32(x: int) -> int:

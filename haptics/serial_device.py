@@ -176,6 +176,7 @@ class SerialDevice:
         self._counts = [0] * info.axes
         self._modes = [p.MODE_CURRENT if info.drive == p.DRIVE_CURRENT else p.MODE_DUTY] * info.axes
         self._values = [0] * info.axes
+        self._command = p.CommandFrame(info.axes)  # the tick's COMMAND, built in place
         self._per_unit = 1.0 / info.current_lsb_A if info.drive == p.DRIVE_CURRENT else p.DUTY_FULL / info.supply_V
 
     # -- connection ---------------------------------------------------------------------------
@@ -193,8 +194,11 @@ class SerialDevice:
         self.link.disconnects += 1
 
     def _send(self, kind: int, seq: int, payload: bytes) -> None:
+        self._send_frame(p.encode_frame(kind, seq, payload))
+
+    def _send_frame(self, frame: bytes | bytearray) -> None:
         try:
-            self._ser.write(p.encode_frame(kind, seq, payload))
+            self._ser.write(frame)
         except (serial.SerialException, OSError):
             self._lost()
 
@@ -458,5 +462,5 @@ class SerialDevice:
         slot = seq % _SENT_RING
         self._sent_seq[slot] = seq
         self._sent_ns[slot] = time.perf_counter_ns()
-        self._send(p.MessageType.COMMAND, seq, p.encode_command(p.ENABLE | p.KICK, self._modes, values))
+        self._send_frame(self._command.fill(seq, p.ENABLE | p.KICK, self._modes, values))
         self._cmd_seq = (seq + 1) & 0xFFFF

@@ -114,3 +114,21 @@ def test_a_changed_header_byte_is_skipped_without_waiting_for_a_long_payload():
     assert parser.next_frame() is None
     parser.feed(_status_frame(4))
     assert parser.next_frame().seq == 4
+
+
+@settings(max_examples=200, deadline=None)
+@given(axes=st.integers(1, 2), seq=st.integers(0, 0xFFFF), flags=st.integers(0, 3),
+       modes=st.lists(st.integers(0, 2), min_size=2, max_size=2),
+       values=st.lists(st.integers(-p.DUTY_FULL, p.DUTY_FULL), min_size=2, max_size=2))
+def test_the_in_place_command_frame_is_the_encoded_one(axes, seq, flags, modes, values):
+    """The host's preallocated COMMAND frame, refilled tick after tick, is byte for byte the
+    frame the encoder builds, and parses back to its fields."""
+    frame = p.CommandFrame(axes)
+    frame.fill((seq + 1) & 0xFFFF, 3 - flags, modes[::-1][:axes], values[::-1][:axes])  # a tick before
+    built = frame.fill(seq, flags, modes[:axes], values[:axes])
+    assert bytes(built) == p.encode_frame(p.MessageType.COMMAND, seq, p.encode_command(flags, modes[:axes],
+                                                                                     values[:axes]))
+    parser = p.FrameParser()
+    parser.feed(bytes(built))
+    parsed = parser.next_frame()
+    assert parsed is not None and parsed.kind == p.MessageType.COMMAND and parsed.seq == seq
