@@ -48,6 +48,7 @@ from haptics.link_stats import LINK_COLUMNS, LinkStats
 from haptics.pacing import Pacer, timing_summary
 from haptics.passivity import PassivityController, PassivityParams
 from haptics.run_guard import GuardedRecorder, hold_collector, release_collector, tick_count
+from haptics.run_report import contacts_summary, error_stats, faults_summary, rounded, run_head
 from haptics.safety import Fault, SafetyParams, SafetySupervisor
 from scenes import Scene
 
@@ -168,31 +169,17 @@ class RunResult:
         c = self.columns
         events = self.contacts.events
         out: dict[str, Any] = {
-            "scene": self.scene,
-            "velocity": self.params.velocity,
-            "shadows": [n for n in self.speeds if n != self.params.velocity],
-            "observer_velocity": self.params.observer_velocity or self.params.velocity,
-            "passivity": "on" if self.params.passivity.enabled else "off",
-            "duration_s": round(self.ticks * self.dt_s, 6),
-            "ticks": self.ticks,
-            "contacts": {
-                "count": len(events),
-                "peak_torque_Nm": _r(max((e.peak_torque_Nm for e in events), default=0.0)),
-                "max_penetration_rad": _r(max((e.max_depth_rad for e in events), default=0.0)),
-                "events": [e.to_json() for e in events],
-            },
-            "torque": {"peak_command_Nm": _r(float(np.abs(c["tau_Nm"]).max(initial=0.0))),
+            **run_head(self.scene, self.params, self.speeds, self.ticks, self.dt_s),
+            "contacts": contacts_summary(events),
+            "torque": {"peak_command_Nm": rounded(float(np.abs(c["tau_Nm"]).max(initial=0.0))),
                        "saturated_ticks": self.saturated_ticks},
             "energy": {
-                "observed_J": _r(_last(c["energy_obs_J"])),
-                "observed_min_J": _r(float(c["energy_obs_J"].min(initial=0.0))),
-                "pc_dissipated_J": _r(_last(c["pc_dissipated_J"])),
+                "observed_J": rounded(_last(c["energy_obs_J"])),
+                "observed_min_J": rounded(float(c["energy_obs_J"].min(initial=0.0))),
+                "pc_dissipated_J": rounded(_last(c["pc_dissipated_J"])),
                 "pc_active_ticks": int(np.count_nonzero(c["alpha_Nms_rad"])),
             },
-            "faults": {
-                "ticks": int(np.count_nonzero(self.fault_code)),
-                "events": [{"tick": t, "kind": f.label} for t, f in self.faults],
-            },
+            "faults": faults_summary(self.fault_code, self.faults),
             "timing": self.timing,
         }
         if self.recording_error:
@@ -200,26 +187,15 @@ class RunResult:
         if self.link is not None:
             out["link"] = self.link
         if self.has_truth:
-            out["energy"]["true_J"] = _r(_last(c["energy_true_J"]))
-            out["energy"]["true_min_J"] = _r(float(c["energy_true_J"].min(initial=0.0)))
+            out["energy"]["true_J"] = rounded(_last(c["energy_true_J"]))
+            out["energy"]["true_min_J"] = rounded(float(c["energy_true_J"].min(initial=0.0)))
             truth = c["true_speed_rad_s"]
-            out["velocity_error_rad_s"] = {name: _error(v, truth) for name, v in self.speeds.items()}
+            out["velocity_error_rad_s"] = {name: error_stats(v, truth) for name, v in self.speeds.items()}
         return out
-
-
-def _r(x: float) -> float:
-    return float(f"{x:.6g}")
 
 
 def _last(a: NDArray[np.float64]) -> float:
     return float(a[-1]) if a.size else 0.0
-
-
-def _error(estimate: NDArray[np.float64], truth: NDArray[np.float64]) -> dict[str, float]:
-    err = estimate - truth
-    return {"rms": _r(float(np.sqrt(np.mean(err * err)))) if err.size else 0.0,
-            "bias": _r(float(err.mean())) if err.size else 0.0,
-            "max_abs": _r(float(np.abs(err).max(initial=0.0)))}
 
 
 class HapticLoop:

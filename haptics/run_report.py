@@ -1,10 +1,53 @@
-"""The human-readable summary of a ``haptics run``."""
+"""The summary of a ``haptics run``: the pieces every loop's summary shares, and its text.
+
+The rotary and the planar loop build their ``--json`` object from the same pieces (the run's
+head, contacts, faults, an estimate's error); :func:`format_summary` prints either.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from typing import Any
 
-__all__ = ["format_summary"]
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["contacts_summary", "error_stats", "faults_summary", "format_summary", "rounded", "run_head"]
+
+
+def rounded(x: float) -> float:
+    """``x`` to six significant digits, for the summary."""
+    return float(f"{x:.6g}")
+
+
+def error_stats(estimate: NDArray[np.float64], truth: NDArray[np.float64]) -> dict[str, float]:
+    """rms, mean (bias) and largest absolute value of ``estimate - truth``; zeros if empty."""
+    err = (estimate - truth).ravel()
+    return {"rms": rounded(float(np.sqrt(np.mean(err * err)))) if err.size else 0.0,
+            "bias": rounded(float(err.mean())) if err.size else 0.0,
+            "max_abs": rounded(float(np.abs(err).max(initial=0.0)))}
+
+
+def run_head(scene: str, params: Any, estimators: Iterable[str], ticks: int, dt_s: float) -> dict[str, Any]:
+    """The summary's first keys: the scene, the loop's settings (a ``LoopParams``) and the length."""
+    return {"scene": scene, "velocity": params.velocity,
+            "shadows": [n for n in estimators if n != params.velocity],
+            "observer_velocity": params.observer_velocity or params.velocity,
+            "passivity": "on" if params.passivity.enabled else "off",
+            "duration_s": round(ticks * dt_s, 6), "ticks": ticks}
+
+
+def contacts_summary(events: Sequence[Any]) -> dict[str, Any]:
+    """The contacts' count, peak torque, deepest penetration and events (``ContactEvent``)."""
+    return {"count": len(events),
+            "peak_torque_Nm": rounded(max((e.peak_torque_Nm for e in events), default=0.0)),
+            "max_penetration_rad": rounded(max((e.max_depth_rad for e in events), default=0.0)),
+            "events": [e.to_json() for e in events]}
+
+
+def faults_summary(fault_code: NDArray[np.int8], faults: Iterable[tuple[int, Any]]) -> dict[str, Any]:
+    """The ticks refused for a fault, and each fault's onset (tick, kind)."""
+    return {"ticks": int(np.count_nonzero(fault_code)), "events": [{"tick": t, "kind": f.label} for t, f in faults]}
 
 
 def _stats(s: dict[str, float]) -> str:

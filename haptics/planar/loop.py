@@ -53,6 +53,7 @@ from haptics.pacing import Pacer, timing_summary
 from haptics.passivity import PassivityController, PassivityParams
 from haptics.planar.device import PlanarDevice
 from haptics.run_guard import GuardedRecorder, hold_collector, release_collector, tick_count
+from haptics.run_report import contacts_summary, error_stats, faults_summary, rounded, run_head
 from haptics.safety import Fault, SafetySupervisor
 
 if TYPE_CHECKING:  # the recorder brings in rerun, which a run without recording need not import
@@ -87,10 +88,6 @@ TRUTH_COLUMNS = ("true_q0_rad", "true_q1_rad", "true_speed0_rad_s", "true_speed1
 _TRUE_POSITION = ("true_x_m", "true_y_m")
 
 
-def _r(x: float) -> float:
-    return float(f"{x:.6g}")
-
-
 @dataclass
 class PlanarResult:
     """What one planar run produced (joint speeds in rad/s at the joints)."""
@@ -120,56 +117,38 @@ class PlanarResult:
         truth = np.stack([c["true_speed0_rad_s"], c["true_speed1_rad_s"]], axis=1)
         tau = np.stack([c["tau0_Nm"], c["tau1_Nm"]], axis=1)
 
-        def error(v: NDArray[np.float64]) -> dict[str, float]:
-            err = (v - truth).ravel()
-            return {"rms": _r(float(np.sqrt(np.mean(err * err)))) if err.size else 0.0,
-                    "bias": _r(float(err.mean())) if err.size else 0.0,
-                    "max_abs": _r(float(np.abs(err).max(initial=0.0)))}
-
         def last(name: str) -> float:
-            return _r(float(c[name][-1])) if self.ticks else 0.0
+            return rounded(float(c[name][-1])) if self.ticks else 0.0
 
         task = self.contacts_task.events
         stretch = np.hypot(c["x_m"] - c["proxy_x_m"], c["y_m"] - c["proxy_y_m"])
         out: dict[str, Any] = {
-            "scene": self.scene,
-            "velocity": self.params.velocity,
-            "shadows": [n for n in self.speeds if n != self.params.velocity],
-            "observer_velocity": self.params.observer_velocity or self.params.velocity,
-            "passivity": "on" if self.params.passivity.enabled else "off",
-            "duration_s": round(self.ticks * self.dt_s, 6),
-            "ticks": self.ticks,
-            "contacts": {
-                "count": len(events),
-                "peak_torque_Nm": _r(max((e.peak_torque_Nm for e in events), default=0.0)),
-                "max_penetration_rad": _r(max((e.max_depth_rad for e in events), default=0.0)),
-                "events": [e.to_json() for e in events],
-            },
-            "torque": {"peak_command_Nm": _r(float(np.abs(tau).max(initial=0.0))),
+            **run_head(self.scene, self.params, self.speeds, self.ticks, self.dt_s),
+            "contacts": contacts_summary(events),
+            "torque": {"peak_command_Nm": rounded(float(np.abs(tau).max(initial=0.0))),
                        "saturated_ticks": self.saturated_ticks},
             "energy": {
-                "observed_J": _r(last("energy_obs0_J") + last("energy_obs1_J")),
-                "observed_min_J": _r(float((c["energy_obs0_J"] + c["energy_obs1_J"]).min(initial=0.0))),
+                "observed_J": rounded(last("energy_obs0_J") + last("energy_obs1_J")),
+                "observed_min_J": rounded(float((c["energy_obs0_J"] + c["energy_obs1_J"]).min(initial=0.0))),
                 "pc_dissipated_J": last("pc_dissipated_J"),
                 "pc_active_ticks": int(np.count_nonzero(c["alpha0_Nms_rad"]) + np.count_nonzero(c["alpha1_Nms_rad"])),
                 "true_J": last("energy_true_J"),
-                "true_min_J": _r(float(c["energy_true_J"].min(initial=0.0))),
+                "true_min_J": rounded(float(c["energy_true_J"].min(initial=0.0))),
             },
-            "velocity_error_rad_s": {name: error(v) for name, v in self.speeds.items()},
-            "faults": {"ticks": int(np.count_nonzero(self.fault_code)),
-                       "events": [{"tick": t, "kind": f.label} for t, f in self.faults]},
+            "velocity_error_rad_s": {name: error_stats(v, truth) for name, v in self.speeds.items()},
+            "faults": faults_summary(self.fault_code, self.faults),
             "timing": self.timing,
             "planar": {
                 "substeps": self.substeps,
                 "contacts": [{"index": e.index, "onset_tick": e.onset_tick, "release_tick": e.release_tick,
-                              "duration_s": e.duration_s, "peak_force_N": _r(e.peak_torque_Nm),
-                              "max_stretch_m": _r(e.max_depth_rad)} for e in task],
-                "peak_force_N": _r(float(np.hypot(c["fx_N"], c["fy_N"]).max(initial=0.0))),
-                "max_stretch_m": _r(float(stretch.max(initial=0.0))),
+                              "duration_s": e.duration_s, "peak_force_N": rounded(e.peak_torque_Nm),
+                              "max_stretch_m": rounded(e.max_depth_rad)} for e in task],
+                "peak_force_N": rounded(float(np.hypot(c["fx_N"], c["fy_N"]).max(initial=0.0))),
+                "max_stretch_m": rounded(float(stretch.max(initial=0.0))),
                 "energy_port_J": last("energy_port_J"),
-                "energy_port_min_J": _r(float(c["energy_port_J"].min(initial=0.0))),
+                "energy_port_min_J": rounded(float(c["energy_port_J"].min(initial=0.0))),
                 "energy_axes_J": [last("energy_obs0_J"), last("energy_obs1_J")],
-                "position_error_m": _r(float(np.sqrt(np.mean((c["x_m"] - c["true_x_m"]) ** 2 +
+                "position_error_m": rounded(float(np.sqrt(np.mean((c["x_m"] - c["true_x_m"]) ** 2 +
                                                              (c["y_m"] - c["true_y_m"]) ** 2)))) if self.ticks else 0.0,
             },
         }
