@@ -43,7 +43,7 @@ from estimation import Estimator, Sample, estimator_names
 from estimation.errors import ConfigError
 from haptics.config import DeviceConfig
 from haptics.contacts import ContactTracker
-from haptics.driver import DriveMode, clip
+from haptics.driver import DriveTerms, clip
 from haptics.link_stats import LINK_COLUMNS, LinkStats
 from haptics.pacing import Pacer, timing_summary
 from haptics.passivity import PassivityController, PassivityParams
@@ -55,7 +55,7 @@ from scenes import Scene
 if TYPE_CHECKING:  # the recorder brings in rerun, which a run without recording need not import
     from haptics.recording import Recorder
 
-__all__ = ["Device", "HapticLoop", "LoopParams", "RunResult"]
+__all__ = ["Device", "HapticLoop", "LoopParams", "RunResult", "device_clock"]
 
 
 class Device(Protocol):
@@ -198,6 +198,21 @@ def _last(a: NDArray[np.float64]) -> float:
     return float(a[-1]) if a.size else 0.0
 
 
+def device_clock(params: LoopParams, device: object) -> bool:
+    """Whether the loop paces on the device's own clock (a board's frames): always with a board
+    unless it runs in real time on the host's clock (``params.clock == "host"``).
+
+    Raises
+    ------
+    ConfigError
+        (key ``clock``) for ``"board"`` with a device that has no clock (a simulated one).
+    """
+    has_clock = getattr(device, "has_clock", False)
+    if params.clock == "board" and not has_clock:
+        raise ConfigError("clock", "board", "a device with its own clock (a board: --device serial:PORT)")
+    return has_clock and (params.clock != "host" or not params.realtime)
+
+
 class HapticLoop:
     """Runs a scene on a one-joint device (see the module docstring).
 
@@ -230,21 +245,14 @@ class HapticLoop:
         self.estimators: list[Estimator] = [config.make_estimator(n, setup) for n in self.names]
         observer = self.params.observer_velocity or self.params.velocity
         self._observer_index = self.names.index(observer)
-        m, mech, drv = config.motor, config.mechanism, config.driver
-        self._ratio = mech.transmission_ratio
-        self._rad_per_count = setup.rad_per_count
-        self._K, self._R = m.torque_constant_NmA, m.resistance_ohm
-        self._voltage_mode = drv.drive_mode is DriveMode.VOLTAGE
-        self._supply = drv.supply_V
-        torque_limit = drv.current_limit_A * abs(m.torque_constant_NmA) * self._ratio
+        self._drive = drive = DriveTerms.of(config)
+        self._ratio = drive.ratio
+        torque_limit = drive.torque_limit_Nm
         self.passivity = PassivityController(self.params.passivity, self.dt_s)
         self.safety = SafetySupervisor(self.params.safety, self.dt_s, config.encoder.counts_per_rev, torque_limit)
         self.contacts = ContactTracker(self.dt_s)
         self._truth = hasattr(device, "true_motor_angle")
-        has_clock = getattr(device, "has_clock", False)
-        if self.params.clock == "board" and not has_clock:
-            raise ConfigError("clock", "board", "a device with its own clock (a board: --device serial:PORT)")
-        self._device_clock = has_clock and (self.params.clock != "host" or not self.params.realtime)
+        self._device_clock = device_clock(self.params, device)
         self.link: LinkStats | None = getattr(device, "link", None)
         self.recorder = recorder
         #: Why recording stopped during the last run ("" if it did not); the run went on.
@@ -294,8 +302,9 @@ class HapticLoop:
         n_est = len(estimators)
         values = [0.0] * n_est
         obs_i = self._observer_index
-        ratio, per_count, K, R = self._ratio, self._rad_per_count, self._K, self._R
-        voltage_mode, supply = self._voltage_mode, self._supply
+        drive = self._drive
+        ratio, per_count, K, R = drive.ratio, drive.rad_per_count, drive.K_NmA, drive.R_ohm
+        voltage_mode, supply = drive.voltage_mode, drive.supply_V
         inv_ratio_K = 1.0 / (ratio * K)
         (t_c, angle_c, tau_s_c, tau_c, cmd_c, alpha_c, e_c, diss_c, depth_c, i_c, v_c, edge_c) = (
             cols[name] for name in COLUMNS)

@@ -47,8 +47,8 @@ from numpy.typing import NDArray
 from estimation import Estimator
 from estimation.errors import ConfigError
 from haptics.contacts import ContactTracker
-from haptics.driver import DriveMode, clip
-from haptics.loop import LoopParams
+from haptics.driver import DriveTerms, clip
+from haptics.loop import LoopParams, device_clock
 from haptics.pacing import Pacer, timing_summary
 from haptics.passivity import PassivityController, PassivityParams
 from haptics.planar.device import PlanarDevice
@@ -184,8 +184,7 @@ class PlanarLoop:
         self.device = device
         self.renderer = renderer
         self.params = params or LoopParams()
-        if self.params.clock == "board":  # the simulated pantograph has no clock of its own
-            raise ConfigError("clock", "board", "a device with its own clock (a board: --device serial:PORT)")
+        device_clock(self.params, device)  # refuses the board's clock: the pantograph has none
         self.name = name
         self.substeps = substeps
         config = device.params.motors
@@ -196,13 +195,9 @@ class PlanarLoop:
         self.estimators: list[list[Estimator]] = [[config.make_estimator(n, setup) for n in self.names]
                                                   for _ in range(2)]
         self._observer_index = self.names.index(self.params.observer_velocity or self.params.velocity)
-        m, mech, drv = config.motor, config.mechanism, config.driver
-        self._ratio = mech.transmission_ratio
-        self._rad_per_count = setup.rad_per_count
-        self._K, self._R = m.torque_constant_NmA, m.resistance_ohm
-        self._voltage_mode = drv.drive_mode is DriveMode.VOLTAGE
-        self._supply = drv.supply_V
-        torque_limit = drv.current_limit_A * abs(m.torque_constant_NmA) * self._ratio
+        self._drive = drive = DriveTerms.of(config)
+        self._ratio = drive.ratio
+        torque_limit = drive.torque_limit_Nm
         self.passivity = [PassivityController(self.params.passivity, self.dt_s) for _ in range(2)]
         port = PassivityParams(enabled=False)
         self.port = [PassivityController(port, self.dt_s) for _ in range(2)]
@@ -264,10 +259,11 @@ class PlanarLoop:
         src0, src1 = speeds[self.names[0]]
         obs_i = self._observer_index
         obs0, obs1 = speeds[self.names[obs_i]]
-        ratio, per_count, K, R = self._ratio, self._rad_per_count, self._K, self._R
+        drive = self._drive
+        ratio, per_count, K, R = drive.ratio, drive.rad_per_count, drive.K_NmA, drive.R_ohm
         per_count_joint = per_count / ratio
         inv_ratio = 1.0 / ratio
-        voltage_mode, supply = self._voltage_mode, self._supply
+        voltage_mode, supply = drive.voltage_mode, drive.supply_V
         inv_ratio_K = 1.0 / (ratio * K)
         home0, home1 = device.home_angles_rad
         kin = device.kinematics
