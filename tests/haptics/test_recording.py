@@ -133,15 +133,22 @@ def wait_for_block(path: Path, timeout: float = 30.0) -> None:
         time.sleep(0.05)
 
 
-def test_sigkill_leaves_a_recording_readable_up_to_its_last_block(tmp_path):
-    path = tmp_path / "killed.rrd"
-    proc = start_recording(path)
+def killed_mid_second_block(path: Path, scene: str = "wall") -> int:
+    """Record ``scene`` to ``path`` in a subprocess, SIGKILL it mid-way through its second block;
+    the ticks its sidecar says were flushed (at least the first block's thousand)."""
+    proc = start_recording(path, scene)
     wait_for_block(path)
     time.sleep(0.5)  # mid-way through the second block
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     flushed_ticks = int(sidecar_path(path).read_text().split()[1])
     assert flushed_ticks >= 1000
+    return flushed_ticks
+
+
+def test_sigkill_leaves_a_recording_readable_up_to_its_last_block(tmp_path):
+    path = tmp_path / "killed.rrd"
+    flushed_ticks = killed_mid_second_block(path)
     rec = read_recording(path)
     assert rec.ticks >= flushed_ticks
     for entity in SIGNALS:

@@ -9,7 +9,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import warnings
 from pathlib import Path
 
@@ -24,7 +23,7 @@ from haptics.planar.recording import PLANAR, PLANAR_SIGNALS
 from haptics.planar.scenario import planar_scenario
 from haptics.recording import RecordingParams, sidecar_path
 from haptics.replay import read_recording, reestimate
-from tests.haptics.test_recording import haptics, rows_per_entity, start_recording, wait_for_block
+from tests.haptics.test_recording import haptics, killed_mid_second_block, rows_per_entity
 
 
 def record(path: Path, name: str, params: LoopParams | None = None, duration: float | None = None):
@@ -203,13 +202,7 @@ def test_offline_reestimation_per_axis_equals_the_live_estimates(maze, name):
 
 def test_a_sigkilled_planar_recording_reads_back_to_its_last_block(tmp_path):
     path = tmp_path / "killed.rrd"
-    proc = start_recording(path, "planar-wall")
-    wait_for_block(path)
-    time.sleep(0.5)  # mid-way through the second block
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
-    flushed_ticks = int(sidecar_path(path).read_text().split()[1])
-    assert flushed_ticks >= 1000
+    flushed_ticks = killed_mid_second_block(path, "planar-wall")
     rec = read_recording(path)
     assert rec.layout is PLANAR and rec.ticks >= flushed_ticks
     for entity in PLANAR.per_tick:
