@@ -8,8 +8,8 @@ depend on what runs them, nor in which order: :func:`run_tasks` returns them in 
 * default: a local process pool (``concurrent.futures``), one worker per core, forked where the
   platform can (workers start in milliseconds, with the modules already imported, and a script
   needs no ``if __name__ == "__main__"`` guard), spawned elsewhere. On Linux each worker asks the
-  kernel to kill it when its parent dies (``PR_SET_PDEATHSIG``), so no worker outlives a sweep
-  that was killed, however it was killed;
+  kernel to kill it when its parent dies (``PR_SET_PDEATHSIG``, :mod:`haptics.children`), so no
+  worker outlives a sweep that was killed, however it was killed;
 * ``scheduler="tcp://HOST:PORT"``: submitted to an existing ``dask.distributed`` cluster, for
   sweeps that outgrow one machine (its workers must have this package installed). Dask comes with
   the ``cluster`` extra (``pip install 'haptics[cluster]'``), not with the core install. Before the
@@ -24,11 +24,8 @@ A progress line on stderr (``--progress``) is updated as points complete.
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import multiprocessing
 import os
-import signal
 import socket
 import struct
 from collections.abc import Callable, Sequence
@@ -36,6 +33,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from estimation.errors import ConfigError, HapticsError
+from haptics.children import dying_with_this_process
 
 if TYPE_CHECKING:
     from haptics.experiments.progress import Progress
@@ -49,7 +47,6 @@ R = TypeVar("R")
 CONNECT_TIMEOUT_S = 5.0
 #: The longest first message a Dask scheduler's greeting may declare, bytes (it is tens).
 _MAX_GREETING = 1 << 16
-_PR_SET_PDEATHSIG = 1
 
 
 def default_workers() -> int:
@@ -100,24 +97,14 @@ def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], *, workers: int | None =
         return results
     context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
     out: list[Any] = [None] * len(tasks)
-    with ProcessPoolExecutor(max_workers=min(n, len(tasks)), mp_context=context, initializer=_die_with_parent,
-                             initargs=(os.getpid(),)) as pool:
+    with ProcessPoolExecutor(max_workers=min(n, len(tasks)), mp_context=context,
+                             initializer=dying_with_this_process()) as pool:
         futures = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
         for future in as_completed(futures):
             out[futures[future]] = future.result()
             if progress is not None:
                 progress.step()
     return out
-
-
-def _die_with_parent(parent: int) -> None:
-    """A pool worker's initializer: killed by the kernel when its parent dies (Linux), and gone at
-    once if the parent died before the request took effect."""
-    libc_name = ctypes.util.find_library("c")
-    if libc_name is not None and os.uname().sysname == "Linux":
-        ctypes.CDLL(libc_name).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
-    if os.getppid() != parent:
-        os._exit(1)
 
 
 def _address(scheduler: object) -> tuple[str, int]:

@@ -37,6 +37,7 @@ pseudo-terminal) is what a host reconnects to.
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import math
 import os
@@ -246,7 +247,17 @@ class BoardEmulator:
     # -- the port -----------------------------------------------------------------------------
 
     def open(self) -> str:
-        """Open a pseudo-terminal (raw); returns the name of the port a host opens."""
+        """Open a pseudo-terminal (raw); returns the name of the port a host opens.
+
+        The link path is replaced in one step (a symbolic link made beside it under a name of
+        this process's, then renamed over it), so a host never finds it missing or half made.
+
+        Raises
+        ------
+        ConfigError
+            If the link cannot be made there (the pseudo-terminal is closed again, and nothing
+            is left behind).
+        """
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)
         tty.setraw(self._master)
@@ -254,21 +265,33 @@ class BoardEmulator:
         self.port = os.ttyname(self._slave)
         link = self.params.link_path
         if link is not None:
-            temporary = link.with_name(link.name + ".new")
-            temporary.unlink(missing_ok=True)
-            temporary.symlink_to(self.port)
-            os.replace(temporary, link)
+            temporary = link.with_name(f".{link.name}.{os.getpid()}.new")
+            try:
+                temporary.unlink(missing_ok=True)
+                temporary.symlink_to(self.port)
+                os.replace(temporary, link)
+            except OSError as error:
+                with contextlib.suppress(OSError):
+                    temporary.unlink(missing_ok=True)
+                self.close()
+                raise ConfigError("link", str(link), f"a path where a symbolic link can be made ({error.strerror})"
+                                  ) from None
         self._parser.reset()
         return str(link) if link is not None else self.port
 
     def close(self) -> None:
-        """Close the pseudo-terminal (and remove the link path)."""
+        """Close the pseudo-terminal, and remove the link path if it is still this board's (a link
+        that another emulator has since taken over is left to it)."""
+        port = self.port if self._slave >= 0 else ""
         for fd in (self._master, self._slave):
             if fd >= 0:
                 os.close(fd)
         self._master = self._slave = -1
-        if self.params.link_path is not None:
-            self.params.link_path.unlink(missing_ok=True)
+        link = self.params.link_path
+        if link is not None and port:
+            with contextlib.suppress(OSError):
+                if os.readlink(link) == port:
+                    link.unlink()
 
     # -- the board's state --------------------------------------------------------------------
 

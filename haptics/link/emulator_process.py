@@ -2,6 +2,9 @@
 
 ``with EmulatorProcess("wall", link_path=path) as board: ...`` starts the emulator, waits for the
 port name it prints, and on exit stops it (SIGINT) and keeps its counters in ``board.counters``.
+The emulator dies with the process that started it, however that one dies (on Linux: SIGTERM
+from the kernel, :mod:`haptics.children`), and then closes its pseudo-terminal and removes its
+link path as on SIGINT.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from types import TracebackType
 from typing import Any
 
 from estimation.errors import HapticsError
+from haptics.children import dying_with_this_process
 
 __all__ = ["EmulatorProcess"]
 
@@ -50,7 +54,8 @@ class EmulatorProcess:
     def __enter__(self) -> EmulatorProcess:
         # stderr to a file: a pipe nobody reads while the board runs could fill and block it
         self._stderr = tempfile.TemporaryFile(mode="w+")
-        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=self._stderr, text=True)
+        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=self._stderr, text=True,
+                                     preexec_fn=dying_with_this_process(signal.SIGTERM))
         line = self.proc.stdout.readline()
         if not line.startswith("port: "):
             self._wait()

@@ -1,17 +1,25 @@
 """The board emulator, spoken to frame by frame over its pseudo-terminal: handshake, watchdog,
-refused commands, ping, and its command line."""
+refused commands, ping, its command line, its link path, and its lifetime as a child process."""
 
 from __future__ import annotations
 
+import os
 import select
+import signal
+import subprocess
+import sys
 import time
 
+import numpy as np
 import pytest
 import serial
 
+from estimation import ConfigError
 from haptics.cli.main import main
 from haptics.link import protocol as p
+from haptics.link.emulator import BoardEmulator, BoardParams
 from haptics.link.emulator_process import EmulatorProcess
+from haptics.scenarios.catalog import scenario
 
 
 class Client:
@@ -122,8 +130,71 @@ def test_restart_zeroes_the_clock_and_ping_is_echoed(client):
     (["--axes", "3"], "axes = 3: expected 1 or 2"),
     (["--watchdog-ms", "0"], "watchdog_s = 0.0: expected a number > 0"),
     (["--rt-priority", "120"], "rt_priority = 120: expected an integer from 0 (normal scheduling) to 99"),
+    # a directory where no file can be made: found when the link is made, not before
+    (["--link", "/proc/board"], "link = '/proc/board': expected a path where a symbolic link can be made"),
 ])
 def test_command_line_bad_arguments(args, message, capsys):
     assert main(["emulate", "wall", *args]) == 2
     out = capsys.readouterr()
     assert out.out == "" and out.err.startswith("haptics: error: ") and message in out.err and out.err.count("\n") == 1
+
+
+def test_a_link_that_cannot_be_made_is_one_line_and_leaves_nothing_behind(tmp_path):
+    """The link path turns into a directory between the emulator's check of it and its opening
+    the port (the user's, never replaced): a refusal naming it, the pseudo-terminal closed, and
+    no temporary link left beside it (the old emulator raised IsADirectoryError and left a
+    dangling ``board.new``)."""
+    emulator = BoardEmulator(scenario("wall").device, rng=np.random.default_rng(0),
+                             params=BoardParams(link_path=tmp_path / "board"))
+    (tmp_path / "board").mkdir()
+    with pytest.raises(ConfigError, match=r"^link = '.*board': expected a path where a symbolic link can be made"):
+        emulator.open()
+    assert sorted(os.listdir(tmp_path)) == ["board"] and emulator._master == -1
+    emulator.close()
+    assert (tmp_path / "board").is_dir()
+
+
+def test_an_emulator_removes_its_link_at_the_end_but_not_one_another_emulator_took_over(tmp_path):
+    link = tmp_path / "board"
+    first, second = (BoardEmulator(scenario("wall").device, rng=np.random.default_rng(0),
+                                   params=BoardParams(link_path=link)) for _ in range(2))
+    first.open()
+    second.open()
+    assert os.readlink(link) == second.port != first.port
+    first.close()  # the link is the second's now: left to it
+    assert os.readlink(link) == second.port
+    second.close()
+    assert os.listdir(tmp_path) == []
+
+
+def test_an_emulator_dies_with_the_process_that_started_it_however_that_dies(tmp_path):
+    """A script starts an emulator and is killed (SIGKILL: no time to stop anything). The kernel
+    sends the emulator SIGTERM (PR_SET_PDEATHSIG), which it handles as a Ctrl-C: it ends and
+    removes its link. (The old emulator ran on, its port and link left behind.)"""
+    link = tmp_path / "board"
+    script = ("import sys, time\nfrom haptics.link.emulator_process import EmulatorProcess\n"
+              f"with EmulatorProcess('wall', link_path={str(link)!r}) as board:\n"
+              "    print(board.proc.pid, flush=True)\n    time.sleep(60)\n")
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        emulator = int(parent.stdout.readline())
+        assert link.is_symlink()
+    finally:
+        parent.kill()
+        parent.wait()
+    deadline = time.monotonic() + 10
+    while _alive(emulator) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    alive = _alive(emulator)
+    if alive:
+        os.kill(emulator, signal.SIGKILL)
+    assert not alive and not link.is_symlink()
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie, ended but not yet reaped by its new parent, does not)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
