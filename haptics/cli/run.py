@@ -237,7 +237,8 @@ INCOMPLETE = 3
 
 
 def _what_was_lost(summary: dict[str, Any]) -> list[str]:
-    """What a run that went to its end lost: its recording, or every frame of its board."""
+    """What a run that went to its end lost: its recording, or the frames of its board (all of them,
+    or all from a tick on: a board that went silent or was lost and did not come back)."""
     lost = []
     if summary.get("recording_error"):
         lost.append(f"the recording failed during the run ({summary['recording_error']}); the file holds what "
@@ -245,6 +246,10 @@ def _what_was_lost(summary: dict[str, Any]) -> list[str]:
     link = summary.get("link")
     if link is not None and link["frames"] == 0:
         lost.append("the board sent no valid frame: nothing was rendered")
+    elif link is not None and link["silent_from_tick"] is not None:
+        silent = link["silent_from_tick"]
+        lost.append(f"the board sent no valid frame from tick {silent} to the end ({summary['ticks'] - silent} "
+                    "ticks): nothing was rendered from then on")
     return lost
 
 

@@ -2,30 +2,54 @@
 
 :class:`SerialDevice` opens the port (pyserial: USB CDC, or a pseudo-terminal of
 ``haptics emulate``), handshakes (HELLO, INFO: the board's version and parameters, checked
-against the device configuration the loop runs with) and then, per tick:
+first for values no board can have, :func:`~haptics.link.protocol.check_info`, then against the
+device configuration the loop runs with) and then, per tick:
 
-* :meth:`~SerialDevice.read` takes the board's next STATUS frame, waiting for it up to
-  ``timeout_s``. The board's clock paces the loop this way (``has_clock``): a loop that does not
-  pace itself on the host clock runs one tick per frame. The frame's ADC codes, counts and times
-  become the :class:`~estimation.Sample` (counts and times unwrapped from 32 bits, times in
-  seconds of the board's clock);
+* :meth:`~SerialDevice.read` takes the board's next STATUS frame. The board's clock paces the
+  loop this way (``has_clock``): a loop that does not pace itself on the host clock runs one
+  tick per frame. The frame's ADC codes, counts and times become the :class:`~estimation.Sample`
+  (counts and times unwrapped from 32 bits, times in seconds of the board's clock);
 * :meth:`~SerialDevice.write` sends a COMMAND (current in the board's LSBs, or a voltage as a
   duty of the supply), with ``ENABLE`` and ``KICK``.
+
+Waiting. Each frame is due one period after the arrival of the last one taken; a tick waits
+for it until ``timeout_s`` past that, and a tick without a frame moves the due time on by one
+period, so a silent board costs one period per tick after the first, never ``timeout_s`` per
+tick: a run takes its ticks' time whatever the board does. A host more than ``timeout_s``
+behind its due times drops the rest of its lag (no burst of ticks without waiting).
 
 Faults never raise here. Each tick takes the *newest* frame the host has: frames that queued up
 behind it (a host that fell behind, a burst after a late frame) are skipped and counted
 (``behind``), so the torque is never computed from a position older than the newest one. A tick
-gets no fresh sample when no frame came in time (``timeout``): its sample is the last one,
-unchanged, which the loop's safety holds through as a late sample for a few ticks (a transient
-fault), then refuses as stale. When the port failed (``disconnected``: a read or write error, a
-pulled cable) the last sample is kept with ``STATUS_DEVICE_LOST`` set: a dangerous fault, zero
-torque at once. Other events are recorded with the frame's fresh sample: a frame that is not the
-one after the last (``gap``; ``crc error`` when frames were lost to CRC errors since), the board
-reporting its watchdog tripped or the command refused. The first frame after a restart is taken
-as it is. A lost port is reopened every
-``reconnect_interval_s`` and handshaken again, without a restart, so the loop goes on where the
-port comes back (a pseudo-terminal's stable link path, a USB device's name). While the link is
-down, ticks are held to the nominal period on the host clock.
+gets no fresh sample when no frame came in time (``timeout``) or the frame's clock step is
+impossible (``clock step``, below): its sample is the last one, unchanged, which the loop's
+safety holds through as a late sample for a few ticks (a transient fault), then refuses as
+stale. Other events are recorded with the frame's fresh sample: a frame that is not the one
+after the last (``gap``; ``crc error`` when frames were lost to CRC errors since), the board
+reporting its watchdog tripped or the command refused. The first frame after a restart is
+taken as it is.
+
+The board's clock. The step of the board's 32-bit microsecond clock from one frame to the next
+is its forward difference modulo 2^32 (so the counter's wrap is a step of one period like any
+other). It must be at least 1 us (a clock that stands still or goes back is no clock) and at
+most the host's time between the two frames' arrivals plus ``clock_slack_s`` (the board's clock
+cannot run ahead of the host's: a clock gone back reads as a step of up to 4295 s). A frame
+whose step is outside is refused (``clock step``); the next frame's step is taken from it, so a
+board whose clock was set back once costs one frame and a clock that keeps going back is
+refused on every frame.
+
+A lost board. When the port fails (a read or write error, a pulled cable, a write that does not
+complete within ``write_timeout_s``) or no valid frame has come for ``lost_after_s``, the link
+is down (``disconnected``, counted in ``disconnects``): the last sample is kept with
+``STATUS_DEVICE_LOST`` set, a dangerous fault, zero torque at once. While it is down the ticks
+are held to the nominal period on the host clock and the host, never waiting for it, reopens a
+failed port every ``reconnect_interval_s`` and sends HELLO every ``reconnect_interval_s``
+(without a restart, and only when the port can take it at once), so the loop goes on where the
+board answers (a pseudo-terminal's stable link path, a USB device's name). An answer whose INFO
+is impossible or not the configured device's is not taken: the link stays down. A reconnection
+is a new handshake: it is counted (``reconnects``) and the sequence numbers are taken afresh
+from its first frame, so a board that restarted meanwhile (its sequence from 0 again) is not
+counted as frames lost; ``frames_lost`` counts the frames missing within a connection.
 
 Every event, the counters and the latency are in :attr:`SerialDevice.link`
 (:class:`~haptics.link.stats.LinkStats`).
@@ -35,6 +59,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import select
 import time
 from collections import deque
@@ -61,7 +86,8 @@ class LinkParams:
     Attributes
     ----------
     timeout_s : float
-        Longest wait for the next frame before the tick is a ``timeout``, s (> 0).
+        Longest wait for a frame past its due time (a period after the last frame's arrival)
+        before the tick is a ``timeout``, s (> 0).
     write_timeout_s : float
         Longest a frame may wait to be taken by the port, s (> 0): a board that has stopped
         reading fills the port's buffer, and a write that does not complete in this time is a
@@ -71,6 +97,15 @@ class LinkParams:
         Longest wait for INFO at connect, s (> 0).
     reconnect_interval_s : float
         Time between two attempts to reopen a lost port or to repeat HELLO, s (> 0).
+    lost_after_s : float
+        Time without a valid frame after which the board is lost (``disconnected``), and the
+        longest wait for the board's answer to the restart at the start of a run, s (> 0).
+        Default 0.25 s: five times a board's 50 ms watchdog, and more than ten times the longest
+        stall of a working link on a loaded machine (some 20 ms).
+    clock_slack_s : float
+        How far the board's clock may step beyond the host's time between two frames' arrivals,
+        s (> 0; see the module docstring). Default 1 s: far more than a frame's delay on a loaded
+        host (tens of ms), far less than the 4295 s that a clock gone back reads as.
     baudrate : int
         Line rate (ignored by USB CDC and pseudo-terminals).
     """
@@ -79,6 +114,8 @@ class LinkParams:
     write_timeout_s: float = 0.01
     handshake_timeout_s: float = 1.0
     reconnect_interval_s: float = 0.1
+    lost_after_s: float = 0.25
+    clock_slack_s: float = 1.0
     baudrate: int = 921600
 
     def __post_init__(self) -> None:
@@ -86,14 +123,18 @@ class LinkParams:
         checks.positive("write_timeout_s", self.write_timeout_s)
         checks.positive("handshake_timeout_s", self.handshake_timeout_s)
         checks.positive("reconnect_interval_s", self.reconnect_interval_s)
+        checks.positive("lost_after_s", self.lost_after_s)
+        checks.positive("clock_slack_s", self.clock_slack_s)
         checks.integer_at_least("baudrate", self.baudrate, 1)
 
 
 def _check_board(info: p.BoardInfo, config: DeviceConfig, port: str) -> None:
-    """Raise :class:`ConfigError` where the board is not the configured device."""
+    """Raise :class:`ConfigError` where the board's INFO is impossible (naming the INFO field) or
+    the board is not the configured device (naming the configuration's field)."""
     if info.version != p.PROTOCOL_VERSION:
         raise ConfigError("device", port, f"a board speaking protocol version {p.PROTOCOL_VERSION} "
                                           f"(it speaks {info.version})")
+    p.check_info(info)
     tick_us = config.simulation.tick_s * 1e6
     if abs(info.period_us - tick_us) > 1e-6 * tick_us:
         raise ConfigError("simulation.tick_s", config.simulation.tick_s,
@@ -112,6 +153,11 @@ def _check_board(info: p.BoardInfo, config: DeviceConfig, port: str) -> None:
             raise ConfigError(f"driver.{name}", value, f"the board's {board_value:g}")
 
 
+def _sleep_until(t_ns: int) -> None:
+    while (left := t_ns - time.perf_counter_ns()) > 0:
+        time.sleep(left * 1e-9)
+
+
 class SerialDevice:
     """The board on ``port`` as the loop's device (see the module docstring).
 
@@ -128,8 +174,8 @@ class SerialDevice:
     Raises
     ------
     ConfigError
-        If the port cannot be opened, the board does not answer the handshake, or it is not the
-        configured device.
+        If the port cannot be opened, the board does not answer the handshake, its INFO says
+        what no board can (naming the INFO field), or it is not the configured device.
     """
 
     #: The board's frames pace the loop.
@@ -141,7 +187,11 @@ class SerialDevice:
         self.params = params or LinkParams()
         self.dt_s = config.simulation.tick_s
         self._period_ns = round(self.dt_s * 1e9)
-        self.link = LinkStats()
+        self._timeout_ns = round(self.params.timeout_s * 1e9)
+        self._write_timeout_ns = round(self.params.write_timeout_s * 1e9)
+        self._lost_after_ns = round(self.params.lost_after_s * 1e9)
+        self._slack_us = round(self.params.clock_slack_s * 1e6)
+        self.link = LinkStats(lost_after_ticks=math.ceil(self.params.lost_after_s / self.dt_s))
         self._parser = p.FrameParser()
         self._queue: deque[tuple[p.Frame, int]] = deque()
         self._ser: serial.Serial | None = None
@@ -149,7 +199,8 @@ class SerialDevice:
         self._restart_pending = False
         self._last_attempt_ns = -(10**18)
         self._hello_ns = 0
-        self._last_read_ns = 0
+        self._due_ns = 0  # when the next frame is due
+        self._valid_ns = 0  # when the last valid frame came (or the link came up)
         self._cmd_seq = 0
         self._sent_ns = [0] * _SENT_RING
         self._sent_seq = [-1] * _SENT_RING
@@ -157,20 +208,23 @@ class SerialDevice:
         self._ack_known = False
         self._seq = -1
         self._t_us = self._raw_t = 0
+        self._arrived_ns = 0  # when the frame of _raw_t came
         self._fresh_clock = True
         self._raw_counts: list[int] = []
         self._counts: list[int] = []
         self._crc_seen = 0
+        self.n_joints = 0
         try:
             self._ser = self._open(port)
         except (serial.SerialException, OSError, ValueError) as error:
             raise ConfigError("device", f"serial:{port}", f"a serial port that opens ({error})") from None
-        info = self._handshake(restart=False)
-        if info is None:
+        payload = self._handshake(False, self.params.handshake_timeout_s)
+        if payload is None:
             self.close()
             raise ConfigError("device", f"serial:{port}",
                               f"a board answering HELLO within {self.params.handshake_timeout_s} s")
         try:
+            info = p.decode_info(payload)
             _check_board(info, config, port)
         except ConfigError:
             self.close()
@@ -184,6 +238,7 @@ class SerialDevice:
         self._values = [0] * info.axes
         self._command = p.CommandFrame(info.axes)  # the tick's COMMAND, built in place
         self._per_unit = 1.0 / info.current_lsb_A if info.drive == p.DRIVE_CURRENT else p.DUTY_FULL / info.supply_V
+        self._connected_to(False)
 
     # -- connection ---------------------------------------------------------------------------
 
@@ -196,10 +251,11 @@ class SerialDevice:
         self._connected = False
 
     def _open(self, port: str) -> serial.Serial:
-        """The port, reads not waiting, writes bounded by ``write_timeout_s``."""
-        return serial.Serial(port, self.params.baudrate, timeout=0, write_timeout=self.params.write_timeout_s)
+        """The port, non-blocking (reads do not wait; writes are :meth:`_send_frame`'s)."""
+        return serial.Serial(port, self.params.baudrate, timeout=0)
 
     def _lost(self) -> None:
+        """The port failed: closed, the link down."""
         self.close()
         self.link.disconnects += 1
 
@@ -207,20 +263,45 @@ class SerialDevice:
         self._send_frame(p.encode_frame(kind, seq, payload))
 
     def _send_frame(self, frame: bytes | bytearray) -> None:
+        """Write ``frame``; if the port does not take all of it at once, wait for it to take the
+        rest for at most ``write_timeout_s``, else the port is lost. (The port is non-blocking.
+        pyserial's own write would also fail a write that completed but was preempted past its
+        timeout, as a loaded machine does: a false disconnection.)"""
         try:
-            self._ser.write(frame)
-        except (serial.SerialException, OSError):
-            self._lost()
+            fd = self._ser.fileno()
+            left = memoryview(frame)
+            deadline = 0
+            while True:
+                with contextlib.suppress(BlockingIOError):
+                    left = left[os.write(fd, left):]
+                if not left:
+                    return
+                now = time.perf_counter_ns()
+                deadline = deadline or now + self._write_timeout_ns
+                if now >= deadline or not select.select([], [fd], [], (deadline - now) * 1e-9)[1]:
+                    break
+        except (serial.SerialException, OSError, ValueError):
+            pass
+        self._lost()
 
     def _hello(self, restart: bool) -> None:
+        """HELLO, if the port takes it at once (a board that stopped reading fills the port: then
+        the next attempt tries again)."""
         self._parser.reset()
         self._queue.clear()
         self._hello_ns = time.perf_counter_ns()
-        self._send(p.MessageType.HELLO, self._cmd_seq, p.HELLO.pack(p.PROTOCOL_VERSION, p.RESTART if restart else 0))
+        try:
+            _, writable, _ = select.select([], [self._ser.fileno()], [], 0)
+        except (OSError, ValueError):
+            self._lost()
+            return
+        if writable:
+            self._send(p.MessageType.HELLO, self._cmd_seq,
+                       p.HELLO.pack(p.PROTOCOL_VERSION, p.RESTART if restart else 0))
 
-    def _handshake(self, restart: bool) -> p.BoardInfo | None:
-        """HELLO, then wait for INFO (repeating HELLO); the board's info, or ``None``."""
-        deadline = time.perf_counter_ns() + round(self.params.handshake_timeout_s * 1e9)
+    def _handshake(self, restart: bool, timeout_s: float) -> bytes | None:
+        """HELLO, then wait up to ``timeout_s`` for INFO (repeating HELLO); INFO's payload, or ``None``."""
+        deadline = time.perf_counter_ns() + round(timeout_s * 1e9)
         interval = round(self.params.reconnect_interval_s * 1e9)
         try:
             self._ser.reset_input_buffer()
@@ -231,34 +312,34 @@ class SerialDevice:
         while self._ser is not None and (now := time.perf_counter_ns()) < deadline:
             if now - self._hello_ns > interval:
                 self._hello(restart)
-            info = self._take_info(min(deadline, self._hello_ns + interval))
-            if info is not None:
-                self._connected_to(restart)
-                return info
+                continue
+            item = self._next(p.MessageType.INFO, min(deadline, self._hello_ns + interval))
+            if item is not None:
+                return item[0].payload
         return None
+
+    def _rejoined(self, payload: bytes) -> bool:
+        """Whether INFO's ``payload`` is the board this device was connected to (its INFO valid,
+        the configured device, as many axes)."""
+        try:
+            info = p.decode_info(payload)
+            _check_board(info, self.config, self.port)
+        except ConfigError:
+            return False  # another board on the port, or a broken one: stay down
+        return info.axes == self.n_joints
 
     def _connected_to(self, restart: bool) -> None:
+        """The link is up after a handshake: the sequence numbers are taken afresh."""
         self._connected = True
+        self._valid_ns = time.perf_counter_ns()
         self._ack_known = False  # the first frame's acknowledgement may be of a command sent before
+        self._seq = -1  # the first frame is the first of this connection
         if restart:
             self._restart_pending = False
-            self._seq = -1  # the first frame is taken as it is
             self._fresh_clock = True  # the board's clock and counts restart: take them as they are
 
-    def _take_info(self, until_ns: int) -> p.BoardInfo | None:
-        """Pump until INFO arrives or ``until_ns``; STATUS frames before it are dropped."""
-        while self._pump(until_ns):
-            while self._queue:
-                frame, _ = self._queue.popleft()
-                if frame.kind == p.MessageType.INFO:
-                    try:
-                        return p.decode_info(frame.payload)
-                    except (p.ProtocolError, ValueError):
-                        return None
-        return None
-
     def _reconnect(self) -> None:
-        """While the link is down: reopen the port, repeat HELLO, take INFO; never raises."""
+        """While the link is down: reopen a failed port, repeat HELLO, take INFO; never waits, never raises."""
         now = time.perf_counter_ns()
         interval = round(self.params.reconnect_interval_s * 1e9)
         if self._ser is None:
@@ -277,14 +358,8 @@ class SerialDevice:
             self._hello(self._restart_pending)
             if self._ser is None:
                 return
-        info = self._take_info(now)
-        if info is None:
-            return
-        try:
-            _check_board(info, self.config, self.port)
-        except ConfigError:
-            return  # another board on the port: stay down
-        if info.axes != self.n_joints:
+        item = self._next(p.MessageType.INFO, now)
+        if item is None or not self._rejoined(item[0].payload):
             return
         self.link.reconnects += 1
         self._connected_to(self._restart_pending)
@@ -318,14 +393,20 @@ class SerialDevice:
         self.link.discarded_bytes = parser.discarded_bytes
         return True
 
-    def _next_status(self, until_ns: int) -> tuple[p.Frame, int] | None:
-        """The next STATUS frame (PONG and INFO are dropped), waiting until ``until_ns``."""
+    def _next(self, kind: int, until_ns: int) -> tuple[p.Frame, int] | None:
+        """The next frame of ``kind`` and its arrival (frames of other kinds are dropped),
+        waiting for it until ``until_ns``; a deadline already past still takes what has come, and
+        bytes that keep coming (a board sending garbage) never hold it past the deadline."""
         queue = self._queue
+        polled = False
         while True:
             while queue:
                 item = queue.popleft()
-                if item[0].kind == p.MessageType.STATUS:
+                if item[0].kind == kind:
                     return item
+            if polled and time.perf_counter_ns() >= until_ns:
+                return None
+            polled = True
             if not self._pump(until_ns):
                 return None
 
@@ -333,17 +414,20 @@ class SerialDevice:
 
     def reset(self) -> None:
         """Stop the motors and handshake with ``RESTART`` (the board's clock and counts restart at
-        zero; an emulator restarts its plant too). If the board does not answer, the run starts
-        with the link down and the restart happens at the reconnection. Never raises."""
+        zero; an emulator restarts its plant too), waiting up to ``lost_after_s`` for the answer.
+        If the board does not answer, the run starts with the link down and the restart happens
+        at the reconnection. Never raises."""
         self._restart_pending = True
-        self._last_read_ns = time.perf_counter_ns()
         for s in self.samples:
             s.t_s, s.counts, s.current_A, s.voltage_V, s.status, s.edge_t_s = 0.0, 0, 0.0, 0.0, 0, -math.inf
         self._connected = False
         if self._ser is None:
             self._reconnect()
         else:
-            self._handshake(restart=True)
+            payload = self._handshake(True, self.params.lost_after_s)
+            if payload is not None and self._rejoined(payload):
+                self._connected_to(True)
+        self._due_ns = time.perf_counter_ns() + self._period_ns
 
     def stop(self) -> None:
         """Motors off (a COMMAND without ``ENABLE``); the port stays open."""
@@ -356,22 +440,19 @@ class SerialDevice:
         """The board's next frame as samples, or the last samples unchanged (see the module docstring)."""
         link = self.link
         now = time.perf_counter_ns()
+        # the frame due now; a host more than timeout_s behind its due times drops the rest of its lag
+        due = max(self._due_ns, now - self._timeout_ns)
+        self._due_ns = due + self._period_ns
         if not self._connected:
             self._reconnect()
-            # hold the tick to the nominal period while there are no frames to wait on
-            due = self._last_read_ns + self._period_ns
-            while time.perf_counter_ns() < due:
-                time.sleep(max(0, due - time.perf_counter_ns()) * 1e-9)
-            self._last_read_ns = max(due, now)
+            _sleep_until(due)  # the tick held to the nominal period: there are no frames to wait on
             return self._lost_sample()
-        self._last_read_ns = now
-        item = self._next_status(now + round(self.params.timeout_s * 1e9))
+        item = self._next(p.MessageType.STATUS, due + self._timeout_ns)
         if item is None:
             if not self._connected:
                 return self._lost_sample()
             link.timeouts += 1
-            link.record(LinkEvent.TIMEOUT, math.nan, 0)
-            return self.samples
+            return self._no_frame(LinkEvent.TIMEOUT, 0)
         frame, arrived = item
         queue = self._queue
         event = LinkEvent.NONE
@@ -388,10 +469,18 @@ class SerialDevice:
             link.frames_skipped += skipped
             event = LinkEvent.BEHIND
         if len(frame.payload) != p.status_length(self.n_joints):  # another board's frame: not ours
-            link.record(LinkEvent.GAP, math.nan, backlog)
-            return self.samples
+            return self._no_frame(LinkEvent.GAP, backlog)
         t_raw, ack, flags = p.STATUS_HEAD.unpack_from(frame.payload)
+        if not self._fresh_clock:
+            step_us = (t_raw - self._raw_t) & 0xFFFFFFFF
+            if not 0 < step_us <= (arrived - self._arrived_ns) // 1000 + self._slack_us:
+                # an impossible step: the frame is refused, the next step is taken from it
+                self._raw_t, self._arrived_ns, self._seq = t_raw, arrived, frame.seq
+                link.clock_steps += 1
+                return self._no_frame(LinkEvent.CLOCK_STEP, backlog)
         link.frames += 1
+        self._valid_ns = self._arrived_ns = arrived
+        self._due_ns = arrived + self._period_ns
         latency = math.nan
         if not self._ack_known:
             self._ack_known = True
@@ -408,7 +497,7 @@ class SerialDevice:
             link.gaps += 1
             link.frames_lost += lost
             event = LinkEvent.CRC_ERROR if self._parser.crc_errors > self._crc_seen else LinkEvent.GAP
-        elif event is LinkEvent.BEHIND:
+        elif self._seq >= 0 and event is LinkEvent.BEHIND:
             # the sequence numbers jumped over the frames skipped (received) and any lost on the wire
             link.frames_lost += ((seq - expected) & 0xFFFF) - skipped
         self._crc_seen = self._parser.crc_errors
@@ -422,6 +511,16 @@ class SerialDevice:
         self._take(frame.payload, t_raw)
         self._fill(frame.payload)
         link.record(event, latency, backlog)
+        return self.samples
+
+    def _no_frame(self, event: LinkEvent, backlog: int) -> tuple[Sample, ...]:
+        """A tick without a valid frame: the last samples unchanged, or, ``lost_after_s`` after
+        the last valid frame, the board lost."""
+        if time.perf_counter_ns() - self._valid_ns > self._lost_after_ns:
+            self._connected = False
+            self.link.disconnects += 1
+            return self._lost_sample()
+        self.link.record(event, math.nan, backlog)
         return self.samples
 
     def _lost_sample(self) -> tuple[Sample, ...]:

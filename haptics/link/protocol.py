@@ -27,7 +27,8 @@ Messages (payload layouts as :mod:`struct` formats, ``<`` little-endian):
   0 ``FEATURE_RENDER``: the board takes RENDER; 0 on a board without it), two pad bytes; supply
   (V), current limit (A), current command LSB (A); per axis counts per revolution, current ADC
   scale (A per code) and offset (A at code 0), voltage ADC scale (V per code) and
-  offset (V at code 0). A reading is ``offset + scale * code``.
+  offset (V at code 0). A reading is ``offset + scale * code``. :func:`check_info` says what
+  values a board can send.
 * ``COMMAND`` (host to board), ``<B`` then per axis ``<Bh``: flags (bit 0 ``ENABLE``, bit 1
   ``KICK``: feeds the watchdog); per axis mode (``MODE_OFF``, ``MODE_DUTY``, ``MODE_CURRENT``) and
   value (duty in 1/32767 of the supply, or current in command LSBs). On a board with
@@ -61,16 +62,17 @@ from __future__ import annotations
 
 import binascii
 import enum
+import math
 import struct
 from typing import NamedTuple
 
-from estimation.errors import HapticsError
+from estimation.errors import ConfigError
 
 __all__ = [
     "LENGTHS", "PROTOCOL_VERSION", "SYNC", "BoardInfo", "CommandFrame", "Frame", "FrameParser", "MessageType",
     "ProtocolError",
-    "crc16", "decode_info", "encode_command", "encode_frame", "encode_info", "encode_render", "encode_status",
-    "status_length", "wrap_int32",
+    "check_info", "crc16", "decode_info", "encode_command", "encode_frame", "encode_info", "encode_render",
+    "encode_status", "status_length", "wrap_int32",
 ]
 
 PROTOCOL_VERSION = 1
@@ -145,8 +147,9 @@ LENGTHS: dict[int, frozenset[int]] = {
 }
 
 
-class ProtocolError(HapticsError):
-    """A frame that is well formed but says something this host cannot accept."""
+class ProtocolError(ConfigError):
+    """A frame that is well formed (its CRC checked) but says something no board can: the field
+    (``board INFO current_lsb_A``), its value and what was expected."""
 
 
 def crc16(data: bytes | bytearray | memoryview) -> int:
@@ -270,20 +273,68 @@ def encode_info(info: BoardInfo) -> bytes:
 
 
 def decode_info(payload: bytes) -> BoardInfo:
-    """INFO's payload as a :class:`BoardInfo`.
+    """INFO's payload as a :class:`BoardInfo` (its values as sent: :func:`check_info` judges them).
 
     Raises
     ------
     ProtocolError
-        If its length does not match its axis count.
+        If its axis count is not the number of axes its length holds.
     """
     *head, features, supply, limit, lsb = INFO_HEAD.unpack_from(payload)
     axes = head[1]
-    if len(payload) != INFO_HEAD.size + axes * INFO_AXIS.size:
-        raise ProtocolError(f"INFO of {len(payload)} bytes for {axes} axes")
+    held = (len(payload) - INFO_HEAD.size) // INFO_AXIS.size
+    if axes != held or len(payload) != INFO_HEAD.size + axes * INFO_AXIS.size:
+        raise ProtocolError("board INFO axes", axes, f"{held}, the axes its {len(payload)} bytes hold")
     per_axis = [INFO_AXIS.unpack_from(payload, INFO_HEAD.size + j * INFO_AXIS.size) for j in range(axes)]
     columns = list(zip(*per_axis, strict=True))
     return BoardInfo(*head, supply, limit, lsb, *(tuple(c) for c in columns), features)
+
+
+def check_info(info: BoardInfo) -> None:
+    """Refuse an INFO that no board can send: the first impossible field, named.
+
+    What a board of protocol version 1 must say of itself: 1 to ``MAX_AXES`` axes; a frame period
+    of at least 1 us and a watchdog of at least 1 ms; a drive of ``DRIVE_DUTY`` or
+    ``DRIVE_CURRENT``; a finite supply and current limit above zero; in current drive, a current
+    command LSB above zero and no more than the current limit (a command of one LSB is within
+    the limit); per axis at least 1 count per revolution, and ADC scales that are finite and
+    nonzero (a reading that moves with its code; negative for a sensor wired the other way) with
+    finite offsets. Unknown feature bits are ignored (later extensions of the version).
+
+    Raises
+    ------
+    ProtocolError
+        Naming the field (``board INFO current_lsb_A``, ``board INFO counts_per_rev[0]``), its value
+        and what was expected.
+    """
+    if not 1 <= info.axes <= MAX_AXES:
+        raise ProtocolError("board INFO axes", info.axes, f"1 to {MAX_AXES}")
+    if info.period_us < 1:
+        raise ProtocolError("board INFO period_us", info.period_us, "a frame period of at least 1 us")
+    if info.watchdog_ms < 1:
+        raise ProtocolError("board INFO watchdog_ms", info.watchdog_ms, "a watchdog of at least 1 ms")
+    if info.drive not in (DRIVE_DUTY, DRIVE_CURRENT):
+        raise ProtocolError("board INFO drive", info.drive, f"{DRIVE_DUTY} (duty) or {DRIVE_CURRENT} (current)")
+    for name, unit in (("supply_V", "V"), ("current_limit_A", "A")):
+        value = getattr(info, name)
+        if not (math.isfinite(value) and value > 0.0):
+            raise ProtocolError(f"board INFO {name}", value, f"a finite number > 0 ({unit})")
+    lsb, limit = info.current_lsb_A, info.current_limit_A
+    if info.drive == DRIVE_CURRENT and not (math.isfinite(lsb) and 0.0 < lsb <= limit):
+        raise ProtocolError("board INFO current_lsb_A", lsb,
+                            f"a current command LSB > 0 A and at most the board's current limit ({limit:g} A)")
+    for j in range(info.axes):
+        if info.counts_per_rev[j] < 1:
+            raise ProtocolError(f"board INFO counts_per_rev[{j}]", info.counts_per_rev[j],
+                                "at least 1 count per revolution")
+        for name in ("current_scale_A", "voltage_scale_V"):
+            value = getattr(info, name)[j]
+            if not (math.isfinite(value) and value != 0.0):
+                raise ProtocolError(f"board INFO {name}[{j}]", value, "a finite nonzero number (per ADC code)")
+        for name in ("current_offset_A", "voltage_offset_V"):
+            value = getattr(info, name)[j]
+            if not math.isfinite(value):
+                raise ProtocolError(f"board INFO {name}[{j}]", value, "a finite number (the reading at code 0)")
 
 
 def encode_command(flags: int, modes: list[int], values: list[int]) -> bytes:

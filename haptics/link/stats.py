@@ -7,6 +7,11 @@ from writing a command to reading the first frame of a tick that applied it, us;
 did) and the frames still waiting behind the one taken. Counters sum up the run; the events'
 onsets are kept as ``(tick, kind)``. The loop sends the columns to its recording and the summary
 to its ``--json`` object.
+
+A run whose last ``lost_after_ticks`` ticks or more had no fresh frame (a board that went
+silent, sent only garbage, stopped answering, or never sent a frame at all) says so: its
+summary's ``silent_from_tick`` is the first tick of that stretch (0: no fresh frame in the whole
+run), ``None`` otherwise.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ class LinkEvent(enum.IntEnum):
     WATCHDOG = 5
     BAD_COMMAND = 6
     BEHIND = 7
+    CLOCK_STEP = 8
 
     @property
     def label(self) -> str:
@@ -44,15 +50,24 @@ class LinkStats:
     """Per-tick columns and counters of one run over a link (see the module docstring).
 
     Counters: ``frames`` (STATUS frames taken), ``bytes``, ``crc_errors``, ``discarded_bytes``,
-    ``gaps`` (sequence breaks), ``frames_lost`` (sequence numbers missing), ``frames_skipped``
-    (left unread when the host fell behind), ``timeouts``, ``disconnects``, ``reconnects``,
-    ``watchdog`` and ``bad_command`` (frames with those board flags), ``stale_ticks``.
+    ``gaps`` (sequence breaks), ``frames_lost`` (sequence numbers missing within a connection),
+    ``frames_skipped`` (left unread when the host fell behind), ``timeouts``, ``disconnects``
+    (the link went down: a failed port, or a board without a valid frame for too long),
+    ``reconnects`` (handshakes that brought it back), ``watchdog`` and ``bad_command`` (frames
+    with those board flags), ``clock_steps`` (frames refused for an impossible clock step),
+    ``stale_ticks``.
+
+    Parameters
+    ----------
+    lost_after_ticks : int
+        Ticks without a fresh frame at the end of a run that make it a silent one (>= 1).
     """
 
     _COUNTERS = ("frames", "bytes", "crc_errors", "discarded_bytes", "gaps", "frames_lost", "frames_skipped",
-                 "timeouts", "disconnects", "reconnects", "watchdog", "bad_command", "stale_ticks")
+                 "timeouts", "disconnects", "reconnects", "watchdog", "bad_command", "clock_steps", "stale_ticks")
 
-    def __init__(self) -> None:
+    def __init__(self, lost_after_ticks: int) -> None:
+        self.lost_after_ticks = max(1, lost_after_ticks)
         self.start(0)
 
     def start(self, n: int) -> None:
@@ -65,6 +80,8 @@ class LinkStats:
         self.backlog = [0] * n
         self.events: list[tuple[int, LinkEvent]] = []
         self._last = LinkEvent.NONE
+        self._last_fresh = -1  # the last tick that took a fresh frame
+        self._frames_seen = 0
 
     @property
     def columns(self) -> dict[str, list]:
@@ -78,6 +95,9 @@ class LinkStats:
             self.event[k] = event
             self.latency_us[k] = latency_us
             self.backlog[k] = backlog
+        if self.frames != self._frames_seen:  # the tick took a frame
+            self._frames_seen = self.frames
+            self._last_fresh = k
         if event is not LinkEvent.NONE:
             self.stale_ticks += 1
             if event is not self._last:
@@ -97,4 +117,6 @@ class LinkStats:
                               "max": round(float(latency.max()), 1)} if latency.size else None)
         out["backlog_max"] = max(self.backlog[:ticks], default=0)
         out["events"] = [{"tick": t, "kind": e.label} for t, e in self.events]
+        silent_from = min(self._last_fresh, ticks - 1) + 1
+        out["silent_from_tick"] = silent_from if ticks - silent_from >= self.lost_after_ticks else None
         return out

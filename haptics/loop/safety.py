@@ -24,7 +24,8 @@ on comparing each sample with the one before, so the latch is one fault event, n
 tick.
 
 *Transient* faults: ``late sample``, a sample time not after the previous one (a frame late or
-missing: the device gives its last sample again), for at most ``max_hold_s`` in a row. The loop
+missing, or refused over a link for an impossible clock step: the device gives its last sample
+again), for at most ``max_hold_s`` in a row. The loop
 holds the last good sample's rendering through it (:attr:`Fault.transient`): the estimators keep
 their state and their last speed, the scene's torque is the last one rendered, the passivity
 controller and the limits act on it as on any tick, and there is no hold or ramp afterwards.
@@ -85,10 +86,10 @@ class SafetyParams:
         Missed deadlines tolerated within one second of ticks (integer >= 0).
     max_hold_s : float
         Longest run of late samples the loop holds its last rendering through, s (>= 0; 0 makes
-        every late sample a stale one). Default 5 ms: 5 ticks at 1 kHz, each of which, over a
-        link, waits up to the link's timeout (3 ms) for its frame, so at most 15 ms of the host's
-        time, well within a board's 50 ms watchdog; a handle at 1 rad/s moves 5 mrad in it, a
-        tenth of a soft wall's penetration.
+        every late sample a stale one). Default 5 ms: 5 ticks at 1 kHz; over a link the first
+        waits up to the link's timeout (3 ms) for its frame and each of the others a period, so
+        at most 7 ms of the host's time, well within a board's 50 ms watchdog; a handle at
+        1 rad/s moves 5 mrad in it, a tenth of a soft wall's penetration.
     """
 
     ramp_s: float = 0.1

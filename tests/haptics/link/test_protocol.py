@@ -42,8 +42,9 @@ def test_info_round_trip_and_a_bad_length():
                        voltage_offset_V=(-25.0, -4.0))  # values exact in float32
     assert p.decode_info(p.encode_info(info)) == info
     payload = p.encode_info(info)
-    with pytest.raises(p.ProtocolError, match="INFO of 42 bytes for 2 axes"):
+    with pytest.raises(p.ProtocolError, match="board INFO axes = 2: expected 1, the axes its 42 bytes hold"):
         p.decode_info(payload[:42])
+    p.check_info(info)  # a board can say all this
 
 
 def test_counts_wrap_as_int32():

@@ -85,8 +85,9 @@ def test_injected_corruption_drop_stall_and_unplug_are_each_detected_and_handled
     assert link["crc_errors"] == 1 and next(k for k in kinds if k in ("gap", "crc error")) == "crc error"
     assert {"gap", "timeout", "disconnected"} <= set(kinds)
     assert link["disconnects"] == 1 and link["reconnects"] == 1
-    # lost: the corrupted frame, the dropped one, 20 of the stall, and those of the unplugged 0.2 s
-    assert link["frames_lost"] >= 22 + 150
+    # lost: the corrupted frame, the dropped one and 20 of the stall; not the 200 the board sent
+    # while unplugged: the reconnection is a new handshake, the sequence taken afresh
+    assert 22 <= link["frames_lost"] < 150
     # the fault policy: a tick with the board gone wrote zero torque, a device-lost fault; a tick
     # whose frame did not come in time is a late sample, held through for at most max_hold_s (5
     # ticks), then a stale one (zero torque); after a gap the fresh frame is taken, no fault
@@ -242,13 +243,12 @@ def test_the_host_clock_can_pace_the_loop_over_the_link(board):
     assert link["disconnects"] == 0 and link["crc_errors"] == 0
 
 
-def test_a_board_that_stops_reading_never_blocks_the_host(tmp_path):
-    """The board handshakes, then stops (SIGSTOP: it neither reads nor sends). The host's writes
-    fill the pseudo-terminal's buffer; each is bounded by write_timeout_s, a write that does not
-    complete is a lost port, and the run ends on time with the device lost, zero torque, instead
-    of blocking in a write forever (and ignoring SIGINT and SIGTERM there). The buffer takes about
-    32 kB, some 1600 commands, each tick waiting 3 ms for a frame that does not come: the write
-    times out about 5 s after the stop, near tick 1900 of the 2500."""
+def test_a_board_that_stops_never_blocks_the_host(tmp_path):
+    """The board handshakes, then stops (SIGSTOP: it neither reads nor sends). Each tick waits a
+    period for the frame that does not come (the first 3 ms), and 0.25 s after the last frame the
+    board is lost: zero torque, the device lost, no more commands written (HELLO only when the
+    port takes it), so no write blocks the loop (and ignores SIGINT and SIGTERM there). The run
+    ends on time with exit status 3: the board sent no valid frame from about tick 300 on."""
     import json
     import signal
     import time
@@ -267,7 +267,7 @@ def test_a_board_that_stops_reading_never_blocks_the_host(tmp_path):
             board.proc.send_signal(signal.SIGCONT)
             if run.poll() is None:
                 run.kill()
-    assert run.returncode == 0, err
+    assert run.returncode == 3, err
     summary = json.loads(out)
-    assert summary["link"]["disconnects"] >= 1
+    assert summary["link"]["disconnects"] >= 1 and summary["link"]["silent_from_tick"] < 1000
     assert any(e["kind"] == "device lost" for e in summary["faults"]["events"]), summary["faults"]["events"][:3]
