@@ -492,14 +492,13 @@ class SerialDevice:
                 latency = (arrived - self._sent_ns[slot]) * 1e-3
         seq = frame.seq
         expected = (self._seq + 1) & 0xFFFF
-        if self._seq >= 0 and seq != expected and event is LinkEvent.NONE:
-            lost = (seq - expected) & 0xFFFF
+        # the sequence numbers jump over the frames skipped (received) and any lost on the wire; a
+        # loss outranks the skip as the tick's event
+        lost = ((seq - expected) & 0xFFFF) - skipped if self._seq >= 0 else 0
+        if lost > 0:
             link.gaps += 1
             link.frames_lost += lost
             event = LinkEvent.CRC_ERROR if self._parser.crc_errors > self._crc_seen else LinkEvent.GAP
-        elif self._seq >= 0 and event is LinkEvent.BEHIND:
-            # the sequence numbers jumped over the frames skipped (received) and any lost on the wire
-            link.frames_lost += ((seq - expected) & 0xFFFF) - skipped
         self._crc_seen = self._parser.crc_errors
         self._seq = seq
         if flags & p.WATCHDOG:

@@ -55,7 +55,7 @@ class LinkStats:
     (the link went down: a failed port, or a board without a valid frame for too long),
     ``reconnects`` (handshakes that brought it back), ``watchdog`` and ``bad_command`` (frames
     with those board flags), ``clock_steps`` (frames refused for an impossible clock step),
-    ``stale_ticks``.
+    ``stale_ticks`` (ticks that took no fresh frame: a timeout, a refused frame, the link down).
 
     Parameters
     ----------
@@ -98,10 +98,10 @@ class LinkStats:
         if self.frames != self._frames_seen:  # the tick took a frame
             self._frames_seen = self.frames
             self._last_fresh = k
-        if event is not LinkEvent.NONE:
+        else:
             self.stale_ticks += 1
-            if event is not self._last:
-                self.events.append((k, event))
+        if event is not LinkEvent.NONE and event is not self._last:
+            self.events.append((k, event))
         self._last = event
         self.tick = k + 1
 
