@@ -26,8 +26,8 @@ def _export(args: argparse.Namespace) -> int:
 
     check_output(args.to)  # an unknown suffix or a missing package, before the recording is read
     recording = read_recording(args.file)
-    if recording.salvaged:
-        print(f"haptics: warning: {recording.torn_warning(args.file)}", file=sys.stderr)
+    for warning in recording.warnings(args.file):
+        print(f"haptics: warning: {warning}", file=sys.stderr)
     t = tables(recording)
     written = export(t, args.to)
     events = sum(len(rows) for rows in t.events.values())

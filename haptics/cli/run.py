@@ -365,8 +365,8 @@ def _replay(args: argparse.Namespace) -> int:
                               "no --web with it: --web serves the recording and prints only its URL")
         return _replay_web(args, port)
     recording = read_recording(args.file)
-    if recording.salvaged:
-        print(f"haptics: warning: {recording.torn_warning(args.file)}", file=sys.stderr)
+    for warning in recording.warnings(args.file):
+        print(f"haptics: warning: {warning}", file=sys.stderr)
     if args.event is not None:
         from haptics.record.web import event_ticks, viewer_blueprint
 

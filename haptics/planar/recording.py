@@ -1,9 +1,10 @@
 """Recording a planar run to Rerun: the joint signals per axis, the end effector, the proxy and
 the coupling as time series, and the device and its world in 2-D.
 
-The blocks, their flush and the sidecar, the events and the properties are
-:class:`haptics.record.recorder.BlockRecorder`'s, as for the rotary device; this module adds the
-planar entities (all on the ``tick`` and ``time`` timelines):
+The file's lock, the blocks, their integrity checks, their flush and the sidecar, the events and
+the properties are :class:`haptics.record.recorder.BlockRecorder`'s, as for the rotary device;
+this module adds the planar entities (all on the ``tick`` and ``time`` timelines), the scalar
+ones and the per-tick 2-D points checked with each block:
 
 * ``signals/position``: the joint angles from the encoders and the true ones (rad);
 * ``signals/speed/axis0``, ``signals/speed/axis1``: per axis the true joint speed and every
@@ -181,7 +182,7 @@ class PlanarRecorder(BlockRecorder):
         return np.array([derived[n] if n in derived else c[n][a:b] for n in PLANAR_SIGNALS[part]],
                         dtype=np.float64).T
 
-    def _send_entity(self, part: str, a: int, b: int, index: list[rr.TimeColumn]) -> None:
+    def _send_entity(self, part: str, a: int, b: int, ticks: NDArray[np.int64]) -> None:
         rec, c = self.rec, self._columns
         if part in PLANAR.speeds:
             axis = PLANAR.speeds.index(part)
@@ -190,11 +191,10 @@ class PlanarRecorder(BlockRecorder):
             for j, v in enumerate(self._speeds.values(), start=1):
                 data[:, j] = v[axis][a:b]
             data[:, 1:] /= self._ratio
-            rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
+            self._send_scalars(part, ticks, data)
         elif part == _WORLD:
-            data = np.array(c["world_state"][a:b], dtype=np.float64).reshape(-1, 1)
-            rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
-        elif part == "plane/device/links":
+            self._send_scalars(part, ticks, np.array(c["world_state"][a:b], dtype=np.float64).reshape(-1, 1))
+        elif part == "plane/device/links":  # drawn only, not checked
             every = self.params.pose_every
             first = -(-a // every) * every
             sel = np.arange(first, b, every)
@@ -203,8 +203,10 @@ class PlanarRecorder(BlockRecorder):
                 rec.send_columns(part, indexes=self._index(sel), columns=rr.LineStrips2D.columns(strips=strips))
         else:
             x, y = self._points[part]
-            positions = np.column_stack([c[x][a:b], c[y][a:b]])
-            rec.send_columns(part, indexes=index, columns=rr.Points2D.columns(positions=positions))
+            # as Rerun stores them: float32, one point per tick
+            positions = np.column_stack([c[x][a:b], c[y][a:b]]).astype(np.float32)
+            self._note_check(part, ticks, positions)
+            rec.send_columns(part, indexes=self._index(ticks), columns=rr.Points2D.columns(positions=positions))
 
     def _contact_row(self, event: ContactEvent) -> tuple[dict[str, Any], str, float]:
         task = {e.onset_tick: e for e in self._task.events}.get(event.onset_tick)

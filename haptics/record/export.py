@@ -533,8 +533,9 @@ def check_output(path: str | Path) -> str:
     Raises
     ------
     ExportError
-        If the suffix is not one of :data:`FORMATS`, or the format's package is missing (the
-        message names the ``export`` extra).
+        If the suffix is not one of :data:`FORMATS`, the format's package is missing (the
+        message names the ``export`` extra), or a file it would write is there and not a regular
+        file (a pipe would block the writer, a device take what it writes).
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -542,6 +543,10 @@ def check_output(path: str | Path) -> str:
         shown = f"suffix {path.suffix!r}" if path.suffix else "no suffix"
         raise ExportError(f"{path}: {shown} is no export format; the suffix picks it: "
                           f"{', '.join(FORMATS)}")
+    beside = {".parquet": [events_path(path)], ".csv": [events_path(path), properties_path(path)]}
+    for out in (path, *beside.get(suffix, [])):
+        if out.exists() and not out.is_file():
+            raise ExportError(f"{out}: cannot write it (not a regular file: a directory, a device or a pipe)")
     module = FORMATS[suffix][1]
     if module is not None:
         _import(module, suffix)

@@ -4,10 +4,23 @@ with the device's pose, contact and fault events, the configuration as recording
 The loop fills its preallocated columns; the recorder sends them to Rerun in blocks with
 ``send_columns``, never one ``log`` call per tick per signal. A block is due every
 ``flush_interval_s`` of ticks; it is sent one entity per tick over the following ticks (one
-``send_columns`` call fits in the idle time of a real-time tick, several do not), and the block
-ends with a flush of the file. So a process killed outright (SIGKILL) leaves a file that reads
-back up to its last completed block; a normal end, an exception, SIGINT and SIGTERM (through
-:meth:`HapticLoop.request_stop`) send everything and close the file with its footer.
+``send_columns`` call fits in the idle time of a real-time tick, several do not), then its
+integrity check (``integrity/blocks``, below), and the block ends with a flush of the file and
+the note of the file's size in its sidecar (:func:`sidecar_path`). So a process killed outright
+(SIGKILL) leaves a file that reads back up to its last completed block; a normal end, an
+exception, SIGINT and SIGTERM (through :meth:`HapticLoop.request_stop`) send everything and close
+the file with its footer.
+
+Rerun's file format carries no checksum of its data, so each block carries its own: one row of
+``integrity/blocks`` at the block's first tick, ``first_tick``, ``end_tick`` (one past its last),
+and per entity whose values replay and export read (the per-tick scalar ones, a planar run's
+2-D points, the contact and fault events the block sent) its name in ``entities``, its rows in
+``rows`` and its CRC-32 in ``crc32`` (:func:`block_crc`, :func:`rows_crc`);
+:mod:`haptics.record.replay` recomputes them. The ``integrity`` property says that a file has
+them, and holds the check of the ``config``, ``estimator_setup`` and ``run`` properties.
+
+While a recording is written, its file is locked (``flock``, exclusive): a second recorder to
+the same path is refused before it touches the file.
 
 Entities (all on the ``tick`` sequence timeline and the ``time`` duration timeline):
 
@@ -25,6 +38,7 @@ Entities (all on the ``tick`` sequence timeline and the ``time`` duration timeli
   handle's geometry; ``scene``: the scene's static geometry;
 * ``events/contacts``: one row per contact at its onset tick, its statistics as values and a text
   line; ``events/faults``: one row per fault onset;
+* ``integrity/blocks``: one row per block, its integrity check (above);
 * ``signals/scene/PLOT``: the scene's own per-tick quantities
   (:attr:`scenes.base.Scene.quantities`), one entity per plot, its series the plot's
   quantities in order (the steer-by-wire vehicle's yaw rate, lateral acceleration, slip angles,
@@ -34,28 +48,37 @@ Entities (all on the ``tick`` sequence timeline and the ``time`` duration timeli
   acknowledged no new command) and the frames waiting; ``events/link``: one row per link event
   onset.
 
-Properties: ``config`` (every device parameter, ``section.key``, every estimator's and the believed model,
-``estimators.NAME.KEY``), ``estimator_setup`` (what the
-estimators believed: tick, counts per rev, motor constants, inertia), ``run`` (scene, velocity
-source, estimators, passivity, seed), ``scene`` (for each ``signals/scene/PLOT`` entity its
-columns, comma-separated); at the end ``scene_report``, the scene's summary of the run
-(:meth:`scenes.base.Scene.summarize`, nested keys joined by dots); over a link, ``link`` at the end: the link's counters
-(frames, CRC errors, gaps, frames lost, timeouts, disconnects, ...) and latency.
+Properties: ``integrity`` (the checks' algorithm and entity), ``config`` (every device
+parameter, ``section.key``, every estimator's and the believed model, ``estimators.NAME.KEY``),
+``estimator_setup`` (what the estimators believed: tick, counts per rev, motor constants,
+inertia), ``run`` (scene, velocity source, estimators, passivity, seed), ``scene`` (for each
+``signals/scene/PLOT`` entity its columns, comma-separated); at the end ``scene_report``, the
+scene's summary of the run (:meth:`scenes.base.Scene.summarize`, nested keys joined by dots);
+over a link, ``link`` at the end: the link's counters (frames, CRC errors, gaps, frames lost,
+timeouts, disconnects, ...) and latency.
 
-The machinery is :class:`BlockRecorder`'s: the stream and its properties, the blocks and their
-parts, the flush and the sidecar, the events; a recorder adds its entities (:class:`Recorder`,
-the rotary device's above; :class:`haptics.planar.recording.PlanarRecorder`, the pantograph's in
-2-D). Its :class:`~haptics.record.layouts.Layout` says which per-tick entities it writes, for
+The machinery is :class:`BlockRecorder`'s: the file's lock, the stream and its properties, the
+blocks and their parts, their integrity checks, the flush and the sidecar, the events; a
+recorder adds its entities (:class:`Recorder`, the rotary device's above;
+:class:`haptics.planar.recording.PlanarRecorder`, the pantograph's in 2-D). Its
+:class:`~haptics.record.layouts.Layout` says which per-tick entities it writes, for
 :mod:`haptics.record.replay`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import fcntl
+import io
+import json
 import math
 import os
+import stat
+import tempfile
 import warnings
+import zlib
 from abc import ABC, abstractmethod
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -75,9 +98,16 @@ from haptics.loop.safety import Fault
 from haptics.record.layouts import ROTARY, SIGNALS, Layout, blueprint, scene_plots
 from scenes import Scene
 
-__all__ = ["APPLICATION_ID", "BlockRecorder", "Recorder", "RecordingParams", "flat_values", "sidecar_path"]
+__all__ = ["APPLICATION_ID", "CHECKED_PROPERTIES", "INTEGRITY", "BlockRecorder", "Recorder", "RecordingParams",
+           "block_crc", "flat_values", "read_sidecar", "rows_crc", "sidecar_path"]
 
 APPLICATION_ID = "haptics"
+#: The entity of the blocks' integrity checks, one row per block.
+INTEGRITY = "integrity/blocks"
+#: The properties whose check the ``integrity`` property holds (what a replay reads), in order.
+CHECKED_PROPERTIES = ("config", "estimator_setup", "run")
+#: The longest sidecar read: two integers and a space.
+_SIDECAR_MAX_BYTES = 64
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -90,8 +120,8 @@ class RecordingParams:
         The ``.rrd`` file to write.
     flush_interval_s : float
         Ticks per block, in seconds of run time (> 0): what a SIGKILL can lose. Each block costs
-        seven ``send_columns`` calls, whatever its length, so the cost per tick falls as the
-        interval grows.
+        one ``send_columns`` call per entity and one ``log`` call for its integrity check,
+        whatever its length, so the cost per tick falls as the interval grows.
     pose_every : int
         Ticks between two device poses (integer >= 1).
     spawn : bool
@@ -121,6 +151,119 @@ class RecordingParams:
 def sidecar_path(path: Path) -> Path:
     """Where the size of a recording's last completed block is kept while it is written."""
     return path.with_name(path.name + ".flushed")
+
+
+def read_sidecar(path: Path) -> tuple[int, int] | None:
+    """The file's size and its ticks at the last completed block of the recording ``path``, as
+    its sidecar names them; ``None`` without a sidecar that is a regular file holding two
+    integers (a pipe or a device there is never opened for reading)."""
+    sidecar = sidecar_path(path)
+    try:
+        if not stat.S_ISREG(os.stat(sidecar).st_mode):
+            return None
+        fd = os.open(sidecar, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except OSError:
+        return None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):  # replaced since it was looked at
+            return None
+        size, ticks = (int(word) for word in os.read(fd, _SIDECAR_MAX_BYTES).split())
+    except (OSError, ValueError):
+        return None
+    finally:
+        os.close(fd)
+    return size, ticks
+
+
+def block_crc(ticks: NDArray[np.int64], values: NDArray[Any]) -> int:
+    """The integrity check of one entity's block: the CRC-32 (:func:`zlib.crc32`) of its ticks
+    as little-endian int64, continued over its values as stored (float64 scalars, float32 2-D
+    positions), little-endian, tick by tick."""
+    ticks = np.ascontiguousarray(ticks, dtype="<i8")
+    values = np.ascontiguousarray(values, dtype=values.dtype.newbyteorder("<"))
+    return zlib.crc32(values, zlib.crc32(ticks))
+
+
+def rows_crc(rows: Iterable[Mapping[str, Any]]) -> int:
+    """The integrity check of rows of named values (events, properties): the CRC-32 of their
+    JSON, UTF-8, one line per row, keys sorted, floats as ``repr`` writes them."""
+    text = "".join(json.dumps(row, sort_keys=True, separators=(",", ":")) + "\n" for row in rows)
+    return zlib.crc32(text.encode())
+
+
+def _claim(path: Path) -> tuple[io.FileIO, bool]:
+    """The recording's file opened without truncation and locked, before Rerun truncates it (Rerun
+    writes the same file, not one renamed into place), and whether it was created.
+
+    Raises
+    ------
+    ConfigError
+        (key ``record``) If the path is not a regular file this process may write, or another
+        recorder holds its lock.
+    """
+    flags = os.O_WRONLY | os.O_NONBLOCK | os.O_CLOEXEC  # a pipe opened in its place does not block
+    try:
+        try:
+            fd, created = os.open(path, flags | os.O_CREAT | os.O_EXCL, 0o666), True
+        except FileExistsError:
+            fd, created = os.open(path, flags), False
+    except OSError as error:
+        raise ConfigError("record", str(path), f"a regular file this process may write ({error.strerror})") from None
+    lock = io.FileIO(fd, "w")  # the descriptor as it is: not opened again, not truncated
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise ConfigError("record", str(path), "a regular file (this is a directory, a device or a pipe)")
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        lock.close()
+        raise ConfigError("record", str(path), "a file no other run is writing (another run is recording to "
+                                               "it: its file is locked)") from None
+    except BaseException:
+        lock.close()
+        raise
+    return lock, created
+
+
+def _check_sidecar(path: Path) -> None:
+    """Remove a sidecar left by an earlier writer of ``path`` (a recording killed there, whose file
+    is now replaced); never one that is not a regular file.
+
+    Raises
+    ------
+    ConfigError
+        (key ``record``) If the sidecar is there and not a regular file.
+    """
+    sidecar = sidecar_path(path)
+    try:
+        mode = os.lstat(sidecar).st_mode
+    except FileNotFoundError:
+        return
+    if not stat.S_ISREG(mode):
+        raise ConfigError("record", str(path), f"a file whose sidecar {sidecar.name} is absent or a regular "
+                                               "file (it is a directory, a link, a device or a pipe)")
+    sidecar.unlink()
+
+
+def _stream(params: RecordingParams) -> rr.RecordingStream:
+    """The recording's stream, saving to its file (truncated), and to a viewer with ``spawn``.
+
+    Raises
+    ------
+    ConfigError
+        (key ``record``) If Rerun cannot write the file.
+    """
+    rec = rr.RecordingStream(APPLICATION_ID)
+    rec.set_log_time_enabled(False)
+    try:
+        if params.spawn:
+            # a viewer process on the default port, and the file beside it
+            rec.spawn(connect=False)
+            rec.set_sinks(rr.FileSink(str(params.path)), rr.GrpcSink())
+        else:
+            rec.save(str(params.path))
+    except (RuntimeError, OSError) as error:
+        raise ConfigError("record", str(params.path), f"a file that can be written ({error})") from None
+    return rec
 
 
 def _flatten(config: DeviceConfig) -> dict[str, Any]:
@@ -176,21 +319,21 @@ class BlockRecorder(ABC):
         self.dt_s = config.simulation.tick_s
         self._block = max(1, round(params.flush_interval_s / self.dt_s))
         self._ratio = config.mechanism.transmission_ratio
-        rec = rr.RecordingStream(APPLICATION_ID)
-        rec.set_log_time_enabled(False)
+        self._lock, created = _claim(params.path)
         try:
-            if params.spawn:
-                # a viewer process on the default port, and the file beside it
-                rec.spawn(connect=False)
-                rec.set_sinks(rr.FileSink(str(params.path)), rr.GrpcSink())
-            else:
-                rec.save(str(params.path))
-        except (RuntimeError, OSError) as error:
-            raise ConfigError("record", str(params.path), f"a file that can be written ({error})") from None
-        self.rec = rec
-        rec.send_property("config", rr.AnyValues(**_flatten(config)))
-        rec.send_property("estimator_setup", rr.AnyValues(**dataclasses.asdict(config.estimator_setup())))
-        rec.send_property("run", rr.AnyValues(**run_properties))
+            _check_sidecar(params.path)
+            self.rec = rec = _stream(params)
+        except BaseException:
+            self._lock.close()
+            if created:  # nothing left behind
+                params.path.unlink(missing_ok=True)
+            raise
+        checked = dict(zip(CHECKED_PROPERTIES, (_flatten(config), dataclasses.asdict(config.estimator_setup()),
+                                                run_properties), strict=True))
+        for name, values in checked.items():
+            rec.send_property(name, rr.AnyValues(**values))
+        rec.send_property("integrity", rr.AnyValues(algorithm="crc32", entity=INTEGRITY,
+                                                    properties_crc32=rows_crc(checked.values())))
 
     # -- what a recorder adds -----------------------------------------------------------------
 
@@ -203,8 +346,10 @@ class BlockRecorder(ABC):
         """The per-tick parts of a block, in order: the layout's entities and the recorder's own."""
 
     @abstractmethod
-    def _send_entity(self, part: str, a: int, b: int, index: list[rr.TimeColumn]) -> None:
-        """Send ticks ``a`` to ``b`` of one of the recorder's own parts (not a scalar signal)."""
+    def _send_entity(self, part: str, a: int, b: int, ticks: NDArray[np.int64]) -> None:
+        """Send ticks ``a`` to ``b`` (``ticks``) of one of the recorder's own parts (not a signal of
+        its layout): a scalar entity with :meth:`_send_scalars`, another one whose values replay
+        reads with its check noted (:meth:`_note_check`)."""
 
     @abstractmethod
     def _contact_row(self, event: ContactEvent) -> tuple[dict[str, Any], str, float]:
@@ -215,6 +360,17 @@ class BlockRecorder(ABC):
         run has."""
         cols = self._columns
         return np.array([cols[c][a:b] for c in self.layout.signals[part] if c in cols], dtype=np.float64).T
+
+    def _send_scalars(self, part: str, ticks: NDArray[np.int64], values: NDArray[np.float64]) -> None:
+        """Send a scalar entity's block, one row of ``values`` per tick of ``ticks``, with its
+        check noted."""
+        values = np.ascontiguousarray(values, dtype=np.float64)  # as Rerun stores it, tick by tick
+        self._note_check(part, ticks, values)
+        self.rec.send_columns(part, indexes=self._index(ticks), columns=rr.Scalars.columns(scalars=values))
+
+    def _note_check(self, part: str, ticks: NDArray[np.int64], values: NDArray[Any]) -> None:
+        """Note the check of ``part``'s block (:func:`block_crc`), for its ``integrity/blocks`` row."""
+        self._checks.append((part, len(ticks), block_crc(ticks, values)))
 
     # -- the run ------------------------------------------------------------------------------
 
@@ -236,38 +392,59 @@ class BlockRecorder(ABC):
         self._pending: list[tuple[int, int, str]] = []  # (start, end, part) still to send
         self._events_sent = 0
         self._faults_sent = 0
+        self._checks: list[tuple[str, int, int]] = []  # (entity, rows, CRC-32) of the block being sent
         self._send_static()
 
     def tick(self, k: int) -> None:
-        """After tick ``k``: start a block when one is due, send one part of a pending block."""
-        done = k + 1 if self._ready is None else min(k + 1, self._ready[0])
-        if not self._pending and done - self._sent >= self._block:
-            self._queue(self._sent, done)
-            self._sent = done
-        if self._pending:
-            self._send_part(*self._pending.pop(0))
+        """After tick ``k``: start a block when one is due, send one part of a pending block.
+        A failure closes the recording (:meth:`_abandon`) and is raised."""
+        try:
+            done = k + 1 if self._ready is None else min(k + 1, self._ready[0])
+            if not self._pending and done - self._sent >= self._block:
+                self._queue(self._sent, done)
+                self._sent = done
+            if self._pending:
+                self._send_part(*self._pending.pop(0))
+        except Exception:  # a failure, not an interrupt: after one, finish still sends everything
+            self._abandon()
+            raise
 
     def finish(self, ticks: int, timing: dict[str, Any] | None = None) -> None:
         """Send everything not yet sent, the run's ``timing`` summary (its histogram of periods as
-        the bar chart ``timing/period_histogram``, its figures as the ``timing`` property), and
-        close the file."""
-        while self._pending:
-            self._send_part(*self._pending.pop(0))
-        if ticks > self._sent:
-            self._queue(self._sent, ticks)
-            self._sent = ticks
+        the bar chart ``timing/period_histogram``, its figures as the ``timing`` property), close
+        the file, remove its sidecar and release its lock. A failure closes the recording
+        (:meth:`_abandon`) and is raised."""
+        try:
             while self._pending:
                 self._send_part(*self._pending.pop(0))
-        if timing is not None:
-            self._send_timing(timing)
-        if self._link is not None:
-            summary = self._link.summary(ticks)
-            counters = {k: v for k, v in summary.items() if isinstance(v, int | float)}
-            counters.update({f"latency_us.{k}": v for k, v in (summary["latency_us"] or {}).items()})
-            self.rec.send_property("link", rr.AnyValues(**counters))
-        self.rec.flush()
-        self.rec.disconnect()
-        sidecar_path(self.params.path).unlink(missing_ok=True)
+            if ticks > self._sent:
+                self._queue(self._sent, ticks)
+                self._sent = ticks
+                while self._pending:
+                    self._send_part(*self._pending.pop(0))
+            if timing is not None:
+                self._send_timing(timing)
+            if self._link is not None:
+                summary = self._link.summary(ticks)
+                counters = {k: v for k, v in summary.items() if isinstance(v, int | float)}
+                counters.update({f"latency_us.{k}": v for k, v in (summary["latency_us"] or {}).items()})
+                self.rec.send_property("link", rr.AnyValues(**counters))
+            self.rec.flush()
+            self.rec.disconnect()
+            # while the file is still locked: a run to the same path after this one keeps its own
+            sidecar_path(self.params.path).unlink(missing_ok=True)
+        except BaseException:
+            self._abandon()
+            raise
+        self._lock.close()
+
+    def _abandon(self) -> None:
+        """After a failure: close the stream (what it holds goes to the file, as far as it can) and
+        release the file's lock; the sidecar stays, naming the last completed block."""
+        try:
+            self.rec.disconnect()
+        finally:
+            self._lock.close()
 
     def _send_timing(self, timing: dict[str, Any]) -> None:
         histogram = timing.get("period_histogram")
@@ -281,29 +458,39 @@ class BlockRecorder(ABC):
         self.rec.send_property("timing", rr.AnyValues(mode=timing["mode"], **figures))
 
     def _queue(self, a: int, b: int) -> None:
-        parts = [*self._parts(), "events", "flush"]
+        parts = [*self._parts(), "events", "integrity", "flush"]
         if self._link is not None:
-            parts.insert(-1, "link")
+            parts.insert(-2, "link")
         self._pending.extend((a, b, part) for part in parts)
 
     def _send_part(self, a: int, b: int, part: str) -> None:
-        rec = self.rec
-        index = self._index(np.arange(a, b))
+        ticks = np.arange(a, b)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if part in self.layout.signals:
-                rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=self._values(part, a, b)))
+                self._send_scalars(part, ticks, self._values(part, a, b))
             elif part == "link":
                 cols = self._columns
-                data = np.array([cols[c][a:b] for c in LINK_COLUMNS], dtype=np.float64).T
-                rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
+                self._send_scalars(part, ticks, np.array([cols[c][a:b] for c in LINK_COLUMNS], dtype=np.float64).T)
             elif part == "events":
                 self._send_events()
+            elif part == "integrity":
+                self._send_checks(a, b)
             elif part == "flush":
-                rec.flush()
+                self.rec.flush()
                 self._mark_flushed(b)
             else:
-                self._send_entity(part, a, b, index)
+                self._send_entity(part, a, b, ticks)
+
+    def _send_checks(self, a: int, b: int) -> None:
+        """The block's ``integrity/blocks`` row, before its flush: a torn tail salvaged up to the
+        sidecar's size still has it."""
+        entities, rows, crcs = zip(*self._checks, strict=True)
+        self._at(a)
+        self.rec.log(INTEGRITY, rr.AnyValues(first_tick=a, end_tick=b, entities=list(entities), rows=list(rows),
+                                             crc32=list(crcs)))
+        self.rec.reset_time()
+        self._checks = []
 
     def _mark_flushed(self, ticks: int) -> None:
         """Note the size of the file with the block up to ``ticks`` flushed, in the sidecar.
@@ -316,15 +503,23 @@ class BlockRecorder(ABC):
             reports it.
         """
         path = self.params.path
-        size = os.path.getsize(path)
+        size = os.fstat(self._lock.fileno()).st_size  # the file Rerun writes, whatever its path is now
         if size <= self._flushed_size:
             raise OSError(f"the recording stopped growing at {size} bytes at tick {ticks}: writing it failed "
                           "(a full disk, a file size limit?)")
         self._flushed_size = size
         sidecar = sidecar_path(path)
-        temporary = sidecar.with_name(sidecar.name + ".tmp")
-        temporary.write_text(f"{size} {ticks}\n")
-        os.replace(temporary, sidecar)
+        # a name of its own (O_EXCL), beside the sidecar, renamed over it once written, removed if that
+        # fails; readable by whoever may read the recording
+        fd, temporary = tempfile.mkstemp(prefix=f"{sidecar.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            os.fchmod(fd, stat.S_IMODE(os.fstat(self._lock.fileno()).st_mode))
+            with os.fdopen(fd, "w") as out:
+                out.write(f"{size} {ticks}\n")
+            os.replace(temporary, sidecar)
+        except BaseException:
+            Path(temporary).unlink(missing_ok=True)
+            raise
 
     def _index(self, ticks: np.ndarray) -> list[rr.TimeColumn]:
         """The two timelines of a block of rows: the tick, and the time ``tick * dt``."""
@@ -343,6 +538,7 @@ class BlockRecorder(ABC):
                 link_events) == self._link_sent:
             return
         ready = math.inf if self._ready is None else self._ready[0]
+        contacts, faults = [], []  # the rows sent, for the block's check
         for event in events[self._events_sent:]:
             if (event.release_tick or event.onset_tick) > ready:
                 break  # its estimates are not all final yet: sent with a later block
@@ -350,12 +546,17 @@ class BlockRecorder(ABC):
             self._at(event.onset_tick)
             rec.log("events/contacts", rr.AnyValues(**values), rr.TextLog(text, level="INFO"))
             rec.log(self.contact_marker, rr.Scalars(marker))
+            contacts.append(values)
             self._events_sent += 1
         for tick, fault in self._faults[self._faults_sent:]:
             self._at(tick)
             rec.log("events/faults", rr.AnyValues(kind=fault.label, code=int(fault)),
                     rr.TextLog(f"fault: {fault.label} at tick {tick}", level="WARN"))
+            faults.append({"tick": tick, "kind": fault.label, "code": int(fault)})
         self._faults_sent = len(self._faults)
+        for entity, rows in (("events/contacts", contacts), ("events/faults", faults)):
+            if rows:
+                self._checks.append((entity, len(rows), rows_crc(rows)))
         for tick, event in link_events[self._link_sent:]:
             self._at(tick)
             rec.log("events/link", rr.AnyValues(kind=event.label, code=int(event)),
@@ -467,11 +668,11 @@ class Recorder(BlockRecorder):
     def _parts(self) -> list[str]:
         return [*SIGNALS, "signals/speed", *self._scene_plots, "device/handle"]
 
-    def _send_entity(self, part: str, a: int, b: int, index: list[rr.TimeColumn]) -> None:
+    def _send_entity(self, part: str, a: int, b: int, ticks: NDArray[np.int64]) -> None:
         rec, cols = self.rec, self._columns
         if part in self._scene_plots:
-            data = np.array([cols[c][a:b] for c in self._scene_plots[part][1]], dtype=np.float64).T
-            rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
+            self._send_scalars(part, ticks, np.array([cols[c][a:b] for c in self._scene_plots[part][1]],
+                                                     dtype=np.float64).T)
         elif part == "signals/speed":
             truth = cols["true_speed_rad_s"][a:b] if self._truth else [math.nan] * (b - a)
             data = np.empty((b - a, 1 + len(self._speeds)))
@@ -479,8 +680,8 @@ class Recorder(BlockRecorder):
             for j, v in enumerate(self._speeds.values(), start=1):
                 data[:, j] = v[a:b]
             data[:, 1:] /= self._ratio
-            rec.send_columns(part, indexes=index, columns=rr.Scalars.columns(scalars=data))
-        else:  # device/handle
+            self._send_scalars(part, ticks, data)
+        else:  # device/handle: drawn only, not checked
             first = -(-a // self.params.pose_every) * self.params.pose_every
             sel = np.arange(first, b, self.params.pose_every)
             if sel.size:

@@ -5,13 +5,23 @@ A rotary recording (:data:`haptics.record.layouts.ROTARY`) and a planar one
 (:data:`haptics.record.layouts.PLANAR`, two axes, each with its raw samples and speeds) are
 read alike; which one a file holds, its per-axis sample entities say.
 
-A file that is not a Rerun recording, is corrupt or truncated, or was not written by
-``haptics run --record`` raises :class:`ReplayError`, whose message is one line.
+Each block of a recording carries its integrity check (:mod:`haptics.record.recorder`), which
+the reading recomputes: a block whose values, ticks or events differ from those the recorder
+sent raises :class:`ReplayError` naming the file, the block's ticks and the entity; so do
+properties that differ from their check. Rows and events past the last checked block (the tail
+of a file whose writer was killed) are left out. A recording written before the recorder
+checked its blocks has no checks: it is read unverified (:attr:`Recording.verified` false), and
+a command says so.
+
+A file that is not a Rerun recording, is corrupt or truncated, lacks what a replay reads (a
+property's key, an event's value), or was not written by ``haptics run --record`` raises
+:class:`ReplayError`, whose message is one line.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import tempfile
 import warnings
 from collections.abc import Mapping, Sequence
@@ -23,11 +33,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from estimation import EstimatorSetup, SampleBlock, make_estimator
-from estimation.errors import HapticsError
+from estimation.errors import ConfigError, HapticsError
 from haptics.device.config import believing, device_from_properties, estimators_from_properties
 from haptics.loop.safety import Fault
 from haptics.record.layouts import PLANAR, ROTARY, SCENE_SIGNALS, Layout, blueprint, planar_blueprint
-from haptics.record.recorder import APPLICATION_ID, sidecar_path
+from haptics.record.recorder import (
+    APPLICATION_ID,
+    CHECKED_PROPERTIES,
+    INTEGRITY,
+    block_crc,
+    read_sidecar,
+    rows_crc,
+    sidecar_path,
+)
 
 if TYPE_CHECKING:
     import rerun.blueprint as rrb
@@ -45,7 +63,8 @@ class Recording:
     ``layout`` names its per-tick entities (rotary or planar); a planar recording's 2-D entities
     are ``plane[entity]``, ``(ticks, positions)``: ``ticks`` ``None`` for a static one, the
     positions (m) of shape ``(rows, points, 2)`` for points, ``(rows, strips, points, 2)`` for
-    line strips."""
+    line strips. ``verified``: every block read passed its integrity check (false for a file
+    written without checks)."""
 
     path: Path
     config: dict[str, Any]
@@ -55,6 +74,7 @@ class Recording:
     events: list[dict[str, Any]]
     faults: list[dict[str, Any]]
     salvaged: bool = False
+    verified: bool = True
     layout: Layout = ROTARY
     plane: dict[str, tuple[NDArray[np.int64] | None, NDArray[np.float64]]] = field(default_factory=dict)
 
@@ -103,10 +123,16 @@ class Recording:
         column = 0 if name == "true" else 1 + self.estimators.index(name)
         return self.signals[self.layout.speeds[axis]][1][:, column]
 
-    def torn_warning(self, shown: str | Path) -> str:
-        """What a command says of a recording torn by a kill (:attr:`salvaged`), ``shown`` its path."""
-        return (f"{shown} ends in a block torn by a kill; read up to tick {self.ticks}, "
-                "its last completed block")
+    def warnings(self, shown: str | Path) -> list[str]:
+        """What a command says of the recording read, ``shown`` its path: torn by a kill
+        (:attr:`salvaged`), written without integrity checks (not :attr:`verified`)."""
+        said = []
+        if self.salvaged:
+            said.append(f"{shown} ends in a block torn by a kill; read up to tick {self.ticks}, "
+                        "its last completed block")
+        if not self.verified:
+            said.append(f"{shown} has no integrity checks (written by an earlier haptics): read unverified")
+        return said
 
     @property
     def scene_plots(self) -> list[tuple[str, str]]:
@@ -140,36 +166,52 @@ def read_recording(path: str | Path) -> Recording:
     """Read a ``haptics run --record`` file (see the module docstring).
 
     A file whose last block was torn by a kill while it was being written is read up to its
-    last completed block, as its sidecar ``FILE.rrd.flushed`` names it; :attr:`Recording.salvaged`
-    then says so.
+    last completed block, as its sidecar ``FILE.rrd.flushed`` names it (a sidecar that is not a
+    regular file is ignored, never opened); :attr:`Recording.salvaged` then says so.
+
+    Raises
+    ------
+    ReplayError
+        In one line naming the file (and the sidecar, when its prefix does not read either).
     """
     path = Path(path)
     if path.exists() and not path.is_file():
         raise ReplayError(f"{path}: not a recording file (a directory, a device or a pipe)")
     if not path.is_file():
         raise ReplayError(f"{path}: no such file")
+    flushed = read_sidecar(path)
     try:
         return _read(path, path)
     except ReplayError:
-        safe = _flushed_size(path)
-        if safe is None:
+        if flushed is None or not 0 < flushed[0] <= path.stat().st_size:
             raise
+    size = flushed[0]
     with tempfile.TemporaryDirectory() as folder:
         prefix = Path(folder) / path.name
         with path.open("rb") as src:
-            prefix.write_bytes(src.read(safe))
-        recording = _read(prefix, path)
+            prefix.write_bytes(src.read(size))
+        try:
+            recording = _read(prefix, path)
+        except ReplayError as error:
+            why = str(error).removeprefix(f"{path}: ")
+            raise ReplayError(f"{path}: does not read whole, nor do the {size} bytes its sidecar {sidecar_path(path)} "
+                              f"names: {why}") from None
     recording.path = path
     recording.salvaged = True
     return recording
 
 
-def _flushed_size(path: Path) -> int | None:
-    try:
-        size = int(sidecar_path(path).read_text().split()[0])
-    except (OSError, ValueError, IndexError):
-        return None
-    return size if 0 < size <= path.stat().st_size else None
+#: What a replay reads of a recording's properties: per property, its keys and whether each is
+#: a number (else a string).
+_NEEDED: dict[str, dict[str, bool]] = {
+    "config": {"simulation.tick_s": True, "mechanism.transmission_ratio": True},
+    "estimator_setup": {f.name: True for f in dataclasses.fields(EstimatorSetup)},
+    "run": {"scene": False, "velocity": False, "estimators": False},
+}
+#: What a replay and an export read of each contact event (a planar one's too).
+_CONTACT_KEYS = ("index", "onset_tick", "release_tick", "duration_s", "peak_torque_Nm", "max_depth_rad", "energy_in_J",
+                 "energy_out_J", "pc_active_ticks")
+_PLANAR_CONTACT_KEYS = ("peak_force_N", "max_stretch_m")
 
 
 def _read(path: Path, shown: Path) -> Recording:
@@ -181,27 +223,25 @@ def _read(path: Path, shown: Path) -> Recording:
             reader = RrdReader(path)
             stores = reader.recordings()
         except Exception as error:  # the reader's errors are RuntimeError, their text one line
-            raise ReplayError(f"{shown}: not a readable Rerun recording ({_first_line(error)})") from None
+            raise ReplayError(f"{shown}: not a readable Rerun recording ({_first_line(error, path, shown)})") from None
         if not any(s.application_id == APPLICATION_ID for s in stores):
             found = ", ".join(sorted({s.application_id for s in stores})) or "none"
             raise ReplayError(f"{shown}: not a haptics recording (application {found})")
         parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
         shapes: dict[str, list[tuple[np.ndarray | None, np.ndarray]]] = {}
-        config: dict[str, Any] = {}
-        setup: dict[str, Any] = {}
-        run: dict[str, Any] = {}
+        properties: dict[str, dict[str, Any]] = {name: {} for name in (*_NEEDED, "integrity")}
+        blocks: list[dict[str, Any]] = []
         events: list[dict[str, Any]] = []
         faults: list[dict[str, Any]] = []
         try:
             for chunk in reader.stream():
                 entity = chunk.entity_path.lstrip("/")
                 batch = chunk.to_record_batch()
-                if entity == "__properties/config":
-                    config.update(_one_row(batch))
-                elif entity == "__properties/run":
-                    run.update(_one_row(batch))
-                elif entity == "__properties/estimator_setup":
-                    setup.update(_one_row(batch))
+                name = entity.removeprefix("__properties/")
+                if name != entity and name in properties:
+                    properties[name].update(_one_row(batch))
+                elif entity == INTEGRITY:
+                    blocks.extend(batch.to_pylist())
                 elif entity in ("events/contacts", "events/faults"):
                     # a contact's values hold its ticks; a fault's tick is its row's on the tick timeline
                     contact = entity == "events/contacts"
@@ -221,42 +261,175 @@ def _read(path: Path, shown: Path) -> Recording:
                     shapes.setdefault(entity, []).append(
                         (ticks, np.array(batch.column(column).to_pylist(), dtype=np.float64)))
         except Exception as error:
-            raise ReplayError(f"{shown}: corrupt, or not a haptics run recording ({_first_line(error)})") from None
+            raise ReplayError(f"{shown}: corrupt, or not a haptics run recording "
+                              f"({_first_line(error, path, shown)})") from None
+    config, setup, run = properties["config"], properties["estimator_setup"], properties["run"]
     layout = PLANAR if PLANAR.samples[0] in parts else ROTARY
-    if "simulation.tick_s" not in config or "dt_s" not in setup or "estimators" not in run or (
-            layout.samples[0] not in parts):
+    if not (config or setup or run) or layout.samples[0] not in parts:
         raise ReplayError(f"{shown}: not a haptics run recording (no configuration or samples in it)")
-    signals = {}
-    for entity, pieces in parts.items():
-        ticks = np.concatenate([t for t, _ in pieces])
-        order = np.argsort(ticks, kind="stable")
-        signals[entity] = (ticks[order], np.concatenate([v for _, v in pieces])[order])
+    _check_properties(shown, config=config, estimator_setup=setup, run=run)
+    _check_events(shown, events, _CONTACT_KEYS + (_PLANAR_CONTACT_KEYS if layout is PLANAR else ()))
+    signals = {entity: _in_order(pieces) for entity, pieces in parts.items()}
+    plane = {entity: (None, pieces[0][1]) if pieces[0][0] is None else _in_order(pieces)  # static: logged once
+             for entity, pieces in shapes.items()}
+    events.sort(key=lambda e: e["index"])  # as they were sent
+    faults.sort(key=lambda f: f["tick"])
+    verified = bool(properties["integrity"] or blocks)
+    if verified:
+        _verify_properties(properties, shown)
+        checked, counted = _verify(blocks, {**signals, **plane}, {"events/contacts": events, "events/faults": faults},
+                                   shown)
+        signals = {entity: _before(rows, checked) for entity, rows in signals.items()}
+        events, faults = events[:counted["events/contacts"]], faults[:counted["events/faults"]]
     # a kill between the parts of a block leaves some entities a block ahead of others: keep the
     # ticks that every per-tick signal has
     per_tick = [e for e in layout.per_tick if e in signals]
-    if len(per_tick) < len(layout.per_tick):
+    if len(per_tick) < len(layout.per_tick) or not min(signals[e][0].shape[0] for e in per_tick):
         raise ReplayError(f"{shown}: not a haptics run recording, or killed before its first block")
     common = min(signals[e][0].shape[0] for e in per_tick)
-    for e in per_tick:
-        signals[e] = (signals[e][0][:common], signals[e][1][:common])
-    plane = {}
-    for entity, pieces in shapes.items():
-        if pieces[0][0] is None:  # static: logged once
-            plane[entity] = (None, pieces[0][1])
-            continue
-        ticks = np.concatenate([t for t, _ in pieces])
-        order = np.argsort(ticks, kind="stable")
-        kept = order[ticks[order] < common]
-        plane[entity] = (ticks[kept], np.concatenate([v for _, v in pieces])[kept])
+    signals = {entity: _before(rows, common) for entity, rows in signals.items()}
+    plane = {entity: rows if rows[0] is None else _before(rows, common) for entity, rows in plane.items()}
+    _check_signals(shown, signals, layout, run)
     events = [e for e in events if e["onset_tick"] < common]
     faults = [f for f in faults if f["tick"] < common]
-    events.sort(key=lambda e: e["index"])
-    return Recording(shown, config, setup, run, signals, events, faults, layout=layout, plane=plane)
+    recording = Recording(shown, config, setup, run, signals, events, faults, verified=verified, layout=layout,
+                          plane=plane)
+    try:
+        recording.estimator_setup()
+    except ConfigError as error:
+        raise ReplayError(f"{shown}: its estimator_setup property is not one an estimator can use: {error}") from None
+    return recording
 
 
-def _first_line(error: BaseException) -> str:
+def _in_order(pieces: list[tuple[Any, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    """An entity's chunks as one ``(ticks, values)``, by tick."""
+    ticks = np.concatenate([t for t, _ in pieces])
+    order = np.argsort(ticks, kind="stable")
+    return ticks[order], np.concatenate([v for _, v in pieces])[order]
+
+
+def _before(rows: tuple[np.ndarray, np.ndarray], end: int) -> tuple[np.ndarray, np.ndarray]:
+    """An entity's rows at ticks before ``end``."""
+    ticks, values = rows
+    n = int(np.searchsorted(ticks, end))
+    return ticks[:n], values[:n]
+
+
+def _verify_properties(properties: Mapping[str, Mapping[str, Any]], shown: Path) -> None:
+    """Recompute the check of the properties a replay reads (the ``integrity`` property's).
+
+    Raises
+    ------
+    ReplayError
+        If they differ from it.
+    """
+    recorded = properties["integrity"].get("properties_crc32")
+    got = rows_crc(properties[name] for name in CHECKED_PROPERTIES)
+    if got != recorded:
+        said = f"{recorded:08x}" if isinstance(recorded, int) else "none"
+        raise ReplayError(f"{shown}: its properties {', '.join(CHECKED_PROPERTIES)} fail their integrity check "
+                          f"(CRC-32 {got:08x}, recorded {said}): the file is corrupt")
+
+
+def _verify(blocks: list[dict[str, Any]], columns: Mapping[str, tuple[np.ndarray | None, np.ndarray]],
+            events: Mapping[str, list[dict[str, Any]]], shown: Path) -> tuple[int, dict[str, int]]:
+    """Recompute every block's integrity check (``integrity/blocks``) from what was read: the
+    per-tick ``columns`` (``(ticks, values)`` by entity, the 2-D positions among them) and the
+    ``events`` by entity, each in the order they were sent. Returns the end tick of the last
+    block (the ticks before it are checked) and the events of each entity checked (the first
+    ones).
+
+    Raises
+    ------
+    ReplayError
+        If a block's check differs from the one recorded, names an entity the file does not
+        hold, or the blocks do not follow one another from tick 0.
+    """
+    try:
+        checks = sorted(((int(_python(row["first_tick"])), int(_python(row["end_tick"])),
+                          [str(e) for e in row["entities"]], [int(n) for n in row["rows"]],
+                          [int(c) for c in row["crc32"]]) for row in blocks), key=lambda check: check[0])
+    except (KeyError, TypeError, ValueError) as error:
+        raise ReplayError(f"{shown}: corrupt: a row of {INTEGRITY} is malformed ({type(error).__name__}: "
+                          f"{error})") from None
+    end = 0
+    counted = dict.fromkeys(events, 0)
+    for first, stop, entities, rows, crcs in checks:
+        block = f"the block of ticks {first} to {stop - 1}"
+        if first != end or not len(entities) == len(rows) == len(crcs):
+            raise ReplayError(f"{shown}: corrupt: {block} does not follow the one before it (ending at tick {end}), "
+                              "or its check is malformed")
+        for entity, n, crc in zip(entities, rows, crcs, strict=True):
+            if entity in events:
+                a = counted[entity]
+                got, found = rows_crc(events[entity][a:a + n]), len(events[entity][a:a + n])
+                counted[entity] += n
+            elif entity in columns and columns[entity][0] is not None:
+                ticks, values = columns[entity]
+                i, j = np.searchsorted(ticks, [first, stop])
+                # scalars (rows, series) as float64; 2-D points (rows, points, 2) stored as float32, read
+                # back exactly as float64
+                got = block_crc(ticks[i:j], values[i:j] if values.ndim == 2 else values[i:j].astype(np.float32))
+                found = j - i
+            else:
+                raise ReplayError(f"{shown}: {block} fails its integrity check: {entity} is not in the file")
+            if got != crc or found != n:
+                raise ReplayError(f"{shown}: {block} fails its integrity check in {entity}: the file is corrupt "
+                                  f"(CRC-32 {got:08x} of {found} rows, recorded {crc:08x} of {n})")
+        end = stop
+    return end, counted
+
+
+def _check_properties(shown: Path, **tables: Mapping[str, Any]) -> None:
+    """Raise :class:`ReplayError` naming each key a replay reads that a property lacks, or one whose
+    value is not of its kind."""
+    missing = [f"{name}.{key}" for name, table in tables.items() for key in _NEEDED[name] if key not in table]
+    if missing:
+        raise ReplayError(f"{shown}: not a complete haptics run recording (no {', '.join(missing)} in it)")
+    for name, table in tables.items():
+        for key, number in _NEEDED[name].items():
+            value = table[key]
+            if number and not (_is_number(value) and math.isfinite(value)):
+                raise ReplayError(f"{shown}: its property {name}.{key} is {value!r}, expected a finite number")
+            if not number and not (isinstance(value, str) and value):
+                raise ReplayError(f"{shown}: its property {name}.{key} is {value!r}, expected a non-empty string")
+
+
+def _check_signals(shown: Path, signals: Mapping[str, tuple[np.ndarray, np.ndarray]], layout: Layout,
+                   run: Mapping[str, Any]) -> None:
+    """Raise :class:`ReplayError` unless the samples and the state carry their layout's series,
+    and each speed entity the true speed and one per estimator the ``run`` property names."""
+    estimators = len(run["estimators"].split(","))
+    widths = {**{e: (len(layout.signals[e]), "its layout's") for e in (*layout.samples, "signals/state")},
+              **{e: (1 + estimators, f"the true speed and the run's {estimators} estimators'") for e in layout.speeds}}
+    for entity, (width, what) in widths.items():
+        found = signals[entity][1].shape[1]
+        if found != width:
+            raise ReplayError(f"{shown}: {entity} carries {found} series, expected {width} ({what})")
+
+
+def _check_events(shown: Path, events: list[dict[str, Any]], keys: tuple[str, ...]) -> None:
+    """Raise :class:`ReplayError` naming a contact event that lacks a value a replay reads, or
+    whose value there is not a number."""
+    for number, event in enumerate(events):
+        missing = [key for key in keys if key not in event]
+        if missing:
+            raise ReplayError(f"{shown}: contact event {event.get('index', number)} has no {', '.join(missing)}")
+        for key in keys:
+            if not _is_number(event[key]):
+                raise ReplayError(f"{shown}: contact event {event['index']}'s {key} is {event[key]!r}, expected a "
+                                  "number")
+
+
+def _is_number(value: Any) -> bool:
+    """An int or a float (NaN and infinities too), not a bool."""
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _first_line(error: BaseException, path: Path, shown: Path) -> str:
+    """An error's first line, naming ``shown`` where it names ``path`` (a temporary copy)."""
     text = str(error).strip().splitlines()
-    return text[0] if text else type(error).__name__
+    return (text[0] if text else type(error).__name__).replace(str(path), str(shown))
 
 
 def reestimate(recording: Recording, name: str, believe: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:

@@ -37,7 +37,7 @@ import rerun.blueprint as rrb
 
 from estimation.errors import ConfigError, HapticsError
 from haptics.record.layouts import PLANAR, ROTARY, SIGNALS, blueprint, planar_blueprint
-from haptics.record.recorder import APPLICATION_ID, sidecar_path
+from haptics.record.recorder import APPLICATION_ID, read_sidecar, sidecar_path
 from haptics.record.replay import Recording, ReplayError, read_recording
 
 __all__ = ["EVENT_MARGIN", "FACE_ENTITY", "POLL_S", "WebError", "WebReplay", "check_ports", "event_ticks",
@@ -124,10 +124,10 @@ def viewer_blueprint(recording: Recording, ticks: tuple[int, int] | None = None,
 
 def _flushed(path: Path) -> int | None:
     """The size of a file's last completed block while it is being written, from its sidecar."""
+    flushed = read_sidecar(path)
     try:
-        size = int(sidecar_path(path).read_text().split()[0])
-        return size if 0 < size <= path.stat().st_size else None
-    except (OSError, ValueError, IndexError):
+        return flushed[0] if flushed is not None and 0 < flushed[0] <= path.stat().st_size else None
+    except OSError:
         return None
 
 

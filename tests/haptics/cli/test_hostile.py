@@ -3,21 +3,29 @@ traceback, never a hang, nothing the user owns replaced."""
 
 from __future__ import annotations
 
+import os
 import resource
 import signal
+import stat
 import subprocess
 import sys
+import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from estimation import ConfigError, EncoderWindowParams, FoawParams, LeastSquaresParams, make_estimator
 from estimation.base import EstimatorSetup
+from haptics.cli.main import main
 from haptics.device.config import SimulationParams
 from haptics.device.sensors import AnalogSensorParams
 from haptics.loop.guard import tick_count
-from haptics.record.replay import read_recording
+from haptics.record.recorder import RecordingParams, sidecar_path
+from haptics.record.replay import ReplayError, read_recording
+from haptics.scenarios.catalog import scenario
 
 
 def _haptics(*args: str, **kwargs) -> subprocess.CompletedProcess[str]:
@@ -122,3 +130,133 @@ def test_emulate_never_replaces_a_file_at_its_link_path(tmp_path):
 def test_replay_of_a_directory_says_what_it_is(tmp_path):
     proc = _haptics("replay", str(tmp_path))
     assert proc.returncode == 2 and "not a recording file" in proc.stderr
+
+
+def within(seconds: float, call: Callable[..., Any], *args: Any) -> Any:
+    """``call(*args)`` in a thread of its own, which must end within ``seconds``: a call blocked
+    on a pipe fails the test instead of hanging it. Its result, or its exception raised."""
+    outcome: dict[str, Any] = {}
+
+    def run() -> None:
+        try:
+            outcome["result"] = call(*args)
+        except BaseException as error:  # raised in the test's thread
+            outcome["error"] = error
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    thread.join(seconds)
+    assert not thread.is_alive(), f"{getattr(call, '__name__', call)} still blocked after {seconds} s"
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["result"]
+
+
+def record(path: Path, duration_s: float = 0.3) -> Any:
+    """The wall recorded to ``path`` in blocks of 100 ticks."""
+    return scenario("wall").loop(recording=RecordingParams(path=path, flush_interval_s=0.1)).run(duration_s)
+
+
+def is_pipe(path: Path) -> bool:
+    return stat.S_ISFIFO(os.lstat(path).st_mode)
+
+
+#: A run that holds its recording's file: its recorder made (the file locked, truncated and its
+#: properties flushed to it), it waits for a line on stdin, then runs 0.3 s.
+HOLDS_THE_FILE = """
+import sys
+from haptics.record.recorder import RecordingParams
+from haptics.scenarios.catalog import scenario
+loop = scenario("wall").loop(recording=RecordingParams(path=sys.argv[1], flush_interval_s=0.1))
+loop.recorder.rec.flush()
+print("writing", flush=True)
+sys.stdin.readline()
+loop.run(0.3)
+"""
+
+
+def test_a_second_run_to_a_file_being_written_is_refused_before_it_touches_it(tmp_path, capsys):
+    """Two runs to one file both exited 0 and left a file that did not replay; the second is now
+    refused in one line (exit 2), the first goes on and its file replays."""
+    path = tmp_path / "run.rrd"
+    first = subprocess.Popen([sys.executable, "-c", HOLDS_THE_FILE, str(path)], stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        assert first.stdout.readline() == "writing\n"
+        before = path.read_bytes(), path.stat().st_mtime_ns
+        assert main(["run", "wall", "--duration", "0.1", "--record", str(path)]) == 2
+        assert capsys.readouterr().err == (f"haptics: error: record = '{path}': expected a file no other run is "
+                                           "writing (another run is recording to it: its file is locked)\n")
+        assert (path.read_bytes(), path.stat().st_mtime_ns) == before
+        first.communicate("go\n", timeout=60)
+    finally:
+        if first.poll() is None:
+            first.kill()
+            first.wait()
+    assert first.returncode == 0
+    assert read_recording(path).ticks == 300
+    record(path, 0.2)  # the lock goes with the run that held it
+    assert read_recording(path).ticks == 200
+
+
+def test_a_pipe_where_a_file_is_meant_is_refused_in_one_line(tmp_path, capsys):
+    """As the recording, the file replayed or exported, and the export's output (which blocked)."""
+    recording = tmp_path / "wall.rrd"
+    record(recording)
+    for name in ("pipe.rrd", "pipe.csv"):
+        os.mkfifo(tmp_path / name)
+    pipe = tmp_path / "pipe.rrd"
+    for argv, said in (
+            (["run", "wall", "--duration", "0.1", "--record", str(pipe)],
+             f"record = '{pipe}': expected a regular file"),
+            (["replay", str(pipe)], f"{pipe}: not a recording file"),
+            (["export", str(pipe), "--to", str(tmp_path / "out.csv")], f"{pipe}: not a recording file"),
+            (["export", str(recording), "--to", str(tmp_path / "pipe.csv")],
+             f"{tmp_path / 'pipe.csv'}: cannot write it (not a regular file")):
+        assert within(30, main, argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"haptics: error: {said}") and err.count("\n") == 1, err
+    assert is_pipe(pipe) and is_pipe(tmp_path / "pipe.csv")
+    assert sorted(os.listdir(tmp_path)) == ["pipe.csv", "pipe.rrd", "wall.rrd"]
+
+
+def test_a_pipe_at_the_sidecar_is_never_replaced_nor_opened(tmp_path):
+    """Recording: refused before the file is touched (the sidecar was renamed over the pipe).
+    Replaying a torn file: the pipe is not read (the replay blocked on it)."""
+    path = tmp_path / "run.rrd"
+    path.write_bytes(b"mine")
+    os.mkfifo(sidecar_path(path))
+    with pytest.raises(ConfigError, match=r"record = .*run.rrd': expected a file whose sidecar run.rrd.flushed is "
+                                          r"absent or a regular file"):
+        scenario("wall").loop(recording=RecordingParams(path=path))
+    assert path.read_bytes() == b"mine" and is_pipe(sidecar_path(path))
+    whole = tmp_path / "whole.rrd"
+    record(whole)
+    path.write_bytes(whole.read_bytes()[:100_000])  # torn
+    with pytest.raises(ReplayError, match="not a readable Rerun recording"):
+        within(30, read_recording, path)
+    assert is_pipe(sidecar_path(path))
+
+
+def test_the_sidecars_temporary_never_collides_with_a_file_there(tmp_path):
+    """Its name is its own (it was ``FILE.rrd.flushed.tmp``, and a pipe there blocked the run)."""
+    path = tmp_path / "run.rrd"
+    taken = tmp_path / "run.rrd.flushed.tmp"
+    os.mkfifo(taken)
+    result = within(60, record, path)
+    assert result.recording_error == "" and read_recording(path).ticks == 300
+    assert is_pipe(taken) and sorted(os.listdir(tmp_path)) == ["run.rrd", "run.rrd.flushed.tmp"]
+
+
+def test_a_sidecar_that_cannot_be_written_leaves_no_temporary_and_releases_the_file(tmp_path):
+    """A directory put at the sidecar's path once the run has started: the rename over it fails,
+    the recording stops (the run goes on), its temporary is removed and its file unlocked."""
+    path = tmp_path / "run.rrd"
+    loop = scenario("wall").loop(recording=RecordingParams(path=path, flush_interval_s=0.1))
+    sidecar_path(path).mkdir()
+    result = loop.run(0.3)
+    assert result.ticks == 300 and result.recording_error.startswith("IsADirectoryError")
+    assert sorted(os.listdir(tmp_path)) == ["run.rrd", "run.rrd.flushed"]
+    sidecar_path(path).rmdir()
+    record(path, 0.2)  # in the same process: the failed recorder holds no lock
+    assert read_recording(path).ticks == 200
