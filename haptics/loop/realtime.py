@@ -228,6 +228,10 @@ class RateCalibration:
         Mean time per tick of the calibration run, the work between ticks included.
     spin_margin_us : float
         The pacer's calibrated spin margin.
+    wakeup_p99_us : float
+        The 99th percentile of the calibration's wake-ups' lateness: a margin of the whole period
+        means sleeps woke a period late or more, a machine too loaded for the rate under the
+        process's scheduling (the spinning pacer would be preempted as long).
     holds : bool
         Whether the tick and the margin, and the mean cost, fit in the period.
     """
@@ -236,6 +240,7 @@ class RateCalibration:
     tick_mean_us: float
     per_tick_us: float
     spin_margin_us: float
+    wakeup_p99_us: float
     holds: bool
 
     def describe(self) -> str:
@@ -243,9 +248,11 @@ class RateCalibration:
         rate = 1e6 / self.period_us
         verdict = "can be held" if self.holds else "cannot be held here"
         sign = "<=" if self.holds else ">"
+        late = (f" (sleeps woke up to {self.wakeup_p99_us:.0f} us late, p99: too loaded a machine for this rate at "
+                "this priority)" if self.spin_margin_us >= self.period_us else "")
         return (f"{rate:g} Hz {verdict}: a tick takes {self.tick_mean_us:.0f} us (mean of a {CALIBRATION_S:g} s "
-                f"calibration) + a {self.spin_margin_us:.0f} us wake-up margin, and {self.per_tick_us:.0f} us on "
-                f"average with the work between ticks; {sign} the {self.period_us:g} us period")
+                f"calibration) + a {self.spin_margin_us:.0f} us wake-up margin{late}, and {self.per_tick_us:.0f} us "
+                f"on average with the work between ticks; {sign} the {self.period_us:g} us period")
 
 
 def calibrate_rate(twin: TickLoop[LoopResult]) -> RateCalibration:
@@ -257,7 +264,8 @@ def calibrate_rate(twin: TickLoop[LoopResult]) -> RateCalibration:
     result = twin.run(CALIBRATION_S)
     per_tick_us = (time.perf_counter_ns() - started) / result.ticks / 1e3
     tick_mean_us = result.timing["execution_us"]["mean"]
-    spin_us = calibrate_wakeup(period_ns).spin_ns / 1e3
+    wakeup = calibrate_wakeup(period_ns)
+    spin_us = wakeup.spin_ns / 1e3
     period_us = period_ns / 1e3
     holds = tick_mean_us + spin_us <= period_us and per_tick_us <= period_us
-    return RateCalibration(period_us, tick_mean_us, per_tick_us, spin_us, holds)
+    return RateCalibration(period_us, tick_mean_us, per_tick_us, spin_us, wakeup.p99_late_ns / 1e3, holds)
