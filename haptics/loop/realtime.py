@@ -248,8 +248,8 @@ class RateCalibration:
         rate = 1e6 / self.period_us
         verdict = "can be held" if self.holds else "cannot be held here"
         sign = "<=" if self.holds else ">"
-        late = (f" (sleeps woke up to {self.wakeup_p99_us:.0f} us late, p99: too loaded a machine for this rate at "
-                "this priority)" if self.spin_margin_us >= self.period_us else "")
+        late = (f" (sleeps woke up to {self.wakeup_p99_us:.0f} us late, p99: a period or more)"
+                if self.spin_margin_us >= self.period_us else "")
         return (f"{rate:g} Hz {verdict}: a tick takes {self.tick_mean_us:.0f} us (mean of a {CALIBRATION_S:g} s "
                 f"calibration) + a {self.spin_margin_us:.0f} us wake-up margin{late}, and {self.per_tick_us:.0f} us "
                 f"on average with the work between ticks; {sign} the {self.period_us:g} us period")

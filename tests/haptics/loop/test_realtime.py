@@ -129,7 +129,7 @@ def test_a_rate_the_tick_does_not_fit_is_reported_before_the_run():
     assert slow.per_tick_us > 0
     assert slow.describe().startswith("1000 Hz can be held" if slow.holds else "1000 Hz cannot be held")
     # a margin of the whole period is a machine whose sleeps woke a period late: said so
-    assert ("too loaded a machine" in slow.describe()) == (slow.spin_margin_us >= 1000.0)
+    assert ("a period or more" in slow.describe()) == (slow.spin_margin_us >= 1000.0)
     assert (slow.spin_margin_us >= 1000.0) == (slow.wakeup_p99_us + 10.0 >= 1000.0)
     # 100 kHz: a 10 us period, shorter than any tick of this loop (tens of microseconds of Python)
     fast = calibrate_rate(_wall_loop(100_000.0))
