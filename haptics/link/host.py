@@ -193,7 +193,8 @@ class SerialDevice:
         self._slack_us = round(self.params.clock_slack_s * 1e6)
         self.link = LinkStats(lost_after_ticks=math.ceil(self.params.lost_after_s / self.dt_s))
         self._parser = p.FrameParser()
-        self._queue: deque[tuple[p.Frame, int]] = deque()
+        # each frame with its arrival and the CRC errors the parser had met up to it
+        self._queue: deque[tuple[p.Frame, int, int]] = deque()
         self._ser: serial.Serial | None = None
         self._connected = False
         self._restart_pending = False
@@ -388,15 +389,16 @@ class SerialDevice:
         parser.feed(data)
         queue = self._queue
         while (frame := parser.next_frame()) is not None:
-            queue.append((frame, arrived))
+            queue.append((frame, arrived, parser.crc_errors))
         self.link.crc_errors = parser.crc_errors
         self.link.discarded_bytes = parser.discarded_bytes
         return True
 
-    def _next(self, kind: int, until_ns: int) -> tuple[p.Frame, int] | None:
-        """The next frame of ``kind`` and its arrival (frames of other kinds are dropped),
-        waiting for it until ``until_ns``; a deadline already past still takes what has come, and
-        bytes that keep coming (a board sending garbage) never hold it past the deadline."""
+    def _next(self, kind: int, until_ns: int) -> tuple[p.Frame, int, int] | None:
+        """The next frame of ``kind``, its arrival and the CRC errors met up to it (frames of other
+        kinds are dropped), waiting for it until ``until_ns``; a deadline already past still takes
+        what has come, and bytes that keep coming (a board sending garbage) never hold it past the
+        deadline."""
         queue = self._queue
         polled = False
         while True:
@@ -453,7 +455,7 @@ class SerialDevice:
                 return self._lost_sample()
             link.timeouts += 1
             return self._no_frame(LinkEvent.TIMEOUT, 0)
-        frame, arrived = item
+        frame, arrived, crc_errors = item
         queue = self._queue
         event = LinkEvent.NONE
         # the newest frame that has come (read without waiting); the others are skipped
@@ -463,7 +465,7 @@ class SerialDevice:
             newer = queue.popleft()
             if newer[0].kind == p.MessageType.STATUS:
                 skipped += 1
-                frame, arrived = newer
+                frame, arrived, crc_errors = newer
         backlog = skipped  # the frames that were waiting behind the one the tick would have taken
         if skipped:
             link.frames_skipped += skipped
@@ -498,8 +500,9 @@ class SerialDevice:
         if lost > 0:
             link.gaps += 1
             link.frames_lost += lost
-            event = LinkEvent.CRC_ERROR if self._parser.crc_errors > self._crc_seen else LinkEvent.GAP
-        self._crc_seen = self._parser.crc_errors
+            # lost to CRC errors: the parser met one between the last frame taken and this one
+            event = LinkEvent.CRC_ERROR if crc_errors > self._crc_seen else LinkEvent.GAP
+        self._crc_seen = crc_errors
         self._seq = seq
         if flags & p.WATCHDOG:
             link.watchdog += 1

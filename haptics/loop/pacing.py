@@ -100,14 +100,19 @@ class Pacer:
         self._spin_ns = period_ns
         self._background_margin_ns = _SPIN_GUARD_NS
 
-    def start(self) -> None:
-        """Call just before the first tick: in real time, calibrates the spin margin first."""
+    def calibrate(self) -> None:
+        """In real time, calibrate the spin margin (some :data:`CALIBRATION_SLEEPS` periods of
+        sleeping); call it before the device starts streaming (a board's frames would pile up
+        meanwhile)."""
         if self.realtime:
             self.wakeup = calibrate_wakeup(self.period_ns)
             self._spin_ns = self.wakeup.spin_ns
             # the background stops where the sleep would start; when the pacer never sleeps (a
             # margin of the whole period), it may use the spin, up to the guard before the boundary
             self._background_margin_ns = self._spin_ns if self._spin_ns < self.period_ns else _SPIN_GUARD_NS
+
+    def start(self) -> None:
+        """Call just before the first tick (after :meth:`calibrate`): the first period starts now."""
         now = time.perf_counter_ns()
         self._prev_start = now
         self._deadline = now + self.period_ns

@@ -214,7 +214,9 @@ class TickLoop(ABC, Generic[R]):
         overran = False
         collector = hold_collector()
         try:
-            # last before the first tick: a board starts streaming at its restart
+            # the pacer's calibration first, the device's restart last before the first tick: a
+            # board starts streaming at its restart
+            pacer.calibrate()
             device.reset()
             read, begin, end = device.read, pacer.begin, pacer.end
             pacer.start()

@@ -328,3 +328,23 @@ def test_link_statistics_survive_a_board_that_restarts_mid_run(tmp_path):
     # the new board's first frame steps its clock back: refused once, then its frames are taken
     assert link["clock_steps"] == 1 and link["frames"] > 400
     assert link["silent_from_tick"] is None
+
+
+def test_a_frame_lost_to_a_crc_error_is_a_crc_error_even_when_its_bytes_came_with_the_frame_before(tmp_path):
+    """The board sends its frame of tick 100 and a corrupted frame of tick 101 in one write, then
+    102 on: the tick that takes 100 reads the corrupted bytes too, and the gap found at 102 is
+    still the CRC error's (the parser's count is kept with each frame, not read per tick)."""
+
+    def corrupt_after_100(tick: int) -> bytes:
+        if tick == 100:
+            bad = bytearray(streaming(101))
+            bad[8] ^= 0xFF  # a payload byte: the CRC fails
+            return streaming(100) + bytes(bad)
+        return b"" if tick == 101 else streaming(tick)
+
+    with HostileBoard(tmp_path / "board", Script(corrupt_after_100)) as board:
+        r, _ = run_on(board, 0.3)
+    link = r.summary()["link"]
+    kinds = [e["kind"] for e in link["events"]]
+    assert link["crc_errors"] == 1 and link["frames_lost"] == 1
+    assert "crc error" in kinds and "gap" not in kinds, kinds

@@ -241,6 +241,10 @@ def test_the_host_clock_can_pace_the_loop_over_the_link(board):
     # every tick took a frame (the next, or the newest when it fell behind) or timed out
     assert link["frames"] + link["timeouts"] == 500 and link["frames"] > 400
     assert link["disconnects"] == 0 and link["crc_errors"] == 0
+    # the pacer calibrates its wake-up (200 periods) before the board's restart, not after it:
+    # the first tick takes one of the board's first frames, not the newest of 200 that piled up
+    # meanwhile (a loaded machine's late start may leave a few)
+    assert r.columns["link_backlog"][0] < 20, r.columns["link_backlog"][0]
 
 
 def test_a_board_that_stops_never_blocks_the_host(tmp_path):

@@ -119,10 +119,18 @@ def haptics(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
 
 
 def start_recording(path: Path, scene: str = "wall") -> subprocess.Popen:
-    """``haptics run SCENE --realtime --record PATH`` for 30 s, in a subprocess, once its loop starts."""
-    proc = subprocess.Popen([sys.executable, "-m", "haptics", "run", scene, "--realtime", "--duration", "30",
-                             "--record", str(path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert proc.stderr.readline().startswith("recording to")  # the loop is about to start
+    """``haptics run SCENE --realtime --record PATH`` for 30 s, in a subprocess, once its loop starts.
+
+    The run is paced to the wall clock so that it is still under way when the test kills it; the
+    rate need not be held (``--rt-best-effort``: a loaded machine's late wake-ups would refuse it,
+    and the warnings that says so come before the loop's start)."""
+    proc = subprocess.Popen([sys.executable, "-m", "haptics", "run", scene, "--realtime", "--rt-best-effort",
+                             "--duration", "30", "--record", str(path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = [proc.stderr.readline()]
+    while not lines[-1].startswith("recording to") and lines[-1].startswith("haptics: warning:") and len(lines) < 4:
+        lines.append(proc.stderr.readline())
+    assert lines[-1].startswith("recording to"), lines  # the loop is about to start
     return proc
 
 

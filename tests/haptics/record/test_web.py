@@ -382,8 +382,9 @@ def test_a_recording_still_being_written_is_followed_block_by_block(tmp_path):
     from haptics.record.web import WebReplay, wall_faces
 
     path = tmp_path / "live.rrd"
-    proc = subprocess.Popen([sys.executable, "-m", "haptics", "run", "wall", "--realtime", "--duration", "30",
-                             "--record", str(path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "haptics", "run", "wall", "--realtime", "--rt-best-effort",
+                             "--duration", "30", "--record", str(path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 30
         while not sidecar_path(path).exists():
