@@ -6,7 +6,7 @@ every tick of its own clock (``time.perf_counter_ns``, missed periods skipped, n
 1. it applies the latest command received before the tick (zero-order hold over the tick: a
    command computed from tick k's frame acts from tick k + 1), or none if the watchdog tripped;
 2. it steps the plant one tick (a :class:`~haptics.device.simulated.SimulatedDevice`: MuJoCo, driver, hand,
-   encoder, Hall current sensor, voltage divider, ADCs);
+   encoder, current sensor (a Hall sensor or a shunt amplifier, as configured), voltage divider, ADCs);
 3. it sends the tick's STATUS frame: the sensors' readings as the ADC codes and counts a board
    would read (see :mod:`haptics.link.protocol`).
 
