@@ -10,7 +10,8 @@ import math
 
 from estimation.errors import ConfigError
 
-__all__ = ["between", "finite", "integer_at_least", "integer_between", "non_negative", "nonzero", "positive"]
+__all__ = ["between", "finite", "integer_at_least", "integer_between", "magnitude_between", "non_negative", "nonzero",
+           "positive"]
 
 
 def finite(key: str, value: object) -> float:
@@ -49,6 +50,10 @@ def nonzero(key: str, value: object) -> float:
 #: The longest window an estimator may keep, samples (10 s at 1 kHz).
 MAX_WINDOW = 10_000
 
+#: The range of a noise's density or rms value, in any unit: wide enough for any sensor or process,
+#: narrow enough that its square, and the covariances and gains made from it, stay finite numbers.
+NOISE_RANGE = (1e-30, 1e30)
+
 
 def between(key: str, value: object, minimum: float, maximum: float, why: str) -> float:
     """A finite number from ``minimum`` to ``maximum``; ``why`` says what the range is, for the
@@ -56,6 +61,16 @@ def between(key: str, value: object, minimum: float, maximum: float, why: str) -
     v = finite(key, value)
     if not minimum <= v <= maximum:
         raise ConfigError(key, value, f"a value from {minimum:g} to {maximum:g} ({why})")
+    return v
+
+
+def magnitude_between(key: str, value: object, minimum: float, maximum: float, why: str) -> float:
+    """A finite number of either sign whose magnitude is from ``minimum`` to ``maximum`` (a gain
+    that may be negative); ``why`` as for :func:`between`."""
+    v = finite(key, value)
+    if not minimum <= abs(v) <= maximum:
+        raise ConfigError(key, value, f"a value from {minimum:g} to {maximum:g}, or from -{maximum:g} to -{minimum:g} "
+                                      f"({why})")
     return v
 
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from estimation import checks
 from estimation.base import Estimator, EstimatorSetup
-from estimation.filters import LowPass
+from estimation.filters import LowPass, check_order
 from estimation.sample import Sample
 
 __all__ = ["CurrentModel", "CurrentModelParams"]
@@ -48,6 +48,7 @@ class CurrentModelParams:
             object.__setattr__(self, "cutoff_Hz", math.inf)
         if self.cutoff_Hz != math.inf:
             checks.positive("cutoff_Hz", self.cutoff_Hz)
+        check_order(self.order)  # an unfiltered estimate's too: a file's typo is not left silent
 
     @property
     def filtered(self) -> bool:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 from estimation import checks
 from estimation.base import Estimator, EstimatorSetup
-from estimation.filters import LowPass
+from estimation.filters import LowPass, check_order
 from estimation.finite_difference import EncoderDifference
 from estimation.sample import Sample
 
@@ -35,6 +35,7 @@ class EncoderFilteredParams:
 
     def __post_init__(self) -> None:
         checks.positive("cutoff_Hz", self.cutoff_Hz)
+        check_order(self.order)
 
 
 class EncoderFiltered(Estimator):

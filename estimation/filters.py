@@ -7,7 +7,24 @@ import math
 from estimation import checks
 from estimation.errors import ConfigError
 
-__all__ = ["LowPass"]
+__all__ = ["MIN_CUTOFF_HZ", "LowPass", "check_order"]
+
+#: The lowest cut-off, Hz (a time constant of 160 s): below it a second-order filter's poles are 1
+#: within the rounding of a float64 at fast ticks, and the filter drifts.
+MIN_CUTOFF_HZ = 1e-3
+
+
+def check_order(order: object) -> int:
+    """``order``, which must be 1 or 2 (a boolean is refused).
+
+    Raises
+    ------
+    ConfigError
+        (key ``order``) otherwise.
+    """
+    if isinstance(order, bool) or order not in (1, 2):
+        raise ConfigError("order", order, "1 or 2")
+    return order  # type: ignore[return-value]
 
 
 class LowPass:
@@ -23,7 +40,8 @@ class LowPass:
     Parameters
     ----------
     cutoff_Hz : float
-        -3 dB frequency, strictly below the Nyquist frequency ``0.5 / dt_s``, Hz.
+        -3 dB frequency, at least :data:`MIN_CUTOFF_HZ` and strictly below the Nyquist frequency
+        ``0.5 / dt_s``, Hz.
     dt_s : float
         Sample period in seconds.
     order : int
@@ -32,11 +50,12 @@ class LowPass:
 
     def __init__(self, cutoff_Hz: float, dt_s: float, order: int = 1) -> None:
         checks.positive("cutoff_Hz", cutoff_Hz)
+        if cutoff_Hz < MIN_CUTOFF_HZ:
+            raise ConfigError("cutoff_Hz", cutoff_Hz, f"a frequency of at least {MIN_CUTOFF_HZ:g} Hz (a time constant "
+                                                      "of 160 s; a lower second-order filter drifts)")
         if cutoff_Hz >= 0.5 / dt_s:
             raise ConfigError("cutoff_Hz", cutoff_Hz, f"a frequency below Nyquist, {0.5 / dt_s} Hz")
-        if order not in (1, 2):
-            raise ConfigError("order", order, "1 or 2")
-        self.order = order
+        self.order = check_order(order)
         if order == 1:
             self._a = 1.0 - math.exp(-2.0 * math.pi * cutoff_Hz * dt_s)
         else:

@@ -62,7 +62,12 @@ from estimation.base import Estimator, EstimatorSetup
 from estimation.errors import ConfigError
 from estimation.sample import Sample
 
-__all__ = ["Foaw", "FoawFit", "FoawParams"]
+__all__ = ["MAX_FOAW_WINDOW", "Foaw", "FoawFit", "FoawParams"]
+
+#: The longest window, ticks. The end fit's exact tables hold, per window, integers of about
+#: 1.44 N bits (the lcm of 1..N): they grow as N^3, 7 MB at 256 and 261 MB at 1000 (measured with
+#: tracemalloc), and the best fit's search costs 1.5 ms a tick at 256 and 19 ms at 1000.
+MAX_FOAW_WINDOW = 256
 
 
 class FoawFit(enum.StrEnum):
@@ -80,7 +85,8 @@ class FoawParams:
     Attributes
     ----------
     window_max : int
-        Longest window N in ticks (integer >= 1); the estimate's worst delay is about N T / 2.
+        Longest window N in ticks (integer from 1 to :data:`MAX_FOAW_WINDOW`); the estimate's
+        worst delay is about N T / 2.
     noise_bound_counts : float
         Bound d on the position noise in counts (>= 0); 0.5 is the rounding band of the encoder.
     fit : FoawFit
@@ -93,8 +99,8 @@ class FoawParams:
     fit: FoawFit = FoawFit.END
 
     def __post_init__(self) -> None:
-        checks.integer_between("window_max", self.window_max, 1, checks.MAX_WINDOW,
-                               "samples kept and searched every tick")
+        checks.integer_between("window_max", self.window_max, 1, MAX_FOAW_WINDOW,
+                               "its exact tables grow as the cube of the window")
         checks.non_negative("noise_bound_counts", self.noise_bound_counts)
         if self.fit not in tuple(FoawFit):
             raise ConfigError("fit", self.fit, " or ".join(f"'{f}'" for f in FoawFit))

@@ -79,6 +79,7 @@ where v_d alone would lag.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -117,6 +118,8 @@ class FusedParams:
     current_noise_A, voltage_noise_V : float
         Believed rms noise of the current and voltage readings: the ACS712's 19 mA, and the
         divider's 5 mV with its 12.2 mV ADC step (``sqrt(5^2 + 12.2^2 / 12)`` = 6.1 mV); A and V.
+        Each density and noise is from 1e-30 to 1e30 (:data:`~estimation.checks.NOISE_RANGE`; the
+        voltage's may be 0).
     adapt_resistance : bool
         Adapt R online.
     adapt_time_s : float
@@ -131,10 +134,10 @@ class FusedParams:
     adapt_time_s: float = 10.0
 
     def __post_init__(self) -> None:
-        checks.positive("load_noise_Nm2_s", self.load_noise_Nm2_s)
-        checks.positive("offset_noise_V2_s", self.offset_noise_V2_s)
-        checks.positive("current_noise_A", self.current_noise_A)
-        checks.non_negative("voltage_noise_V", self.voltage_noise_V)
+        for key in ("load_noise_Nm2_s", "offset_noise_V2_s", "current_noise_A", "voltage_noise_V"):
+            if not (key == "voltage_noise_V" and checks.finite(key, self.voltage_noise_V) == 0.0):
+                checks.between(key, getattr(self, key), *checks.NOISE_RANGE,
+                               "a noise whose covariances stay finite numbers")
         checks.positive("adapt_time_s", self.adapt_time_s)
         if not isinstance(self.adapt_resistance, bool):
             raise ConfigError("adapt_resistance", self.adapt_resistance, "true or false")
@@ -218,6 +221,35 @@ def steady_gain(phi: NDArray[np.float64], h: NDArray[np.float64], q: NDArray[np.
     return np.linalg.solve(h @ p @ h.T + r, h @ p).T
 
 
+def _design(setup: EstimatorSetup, params: FusedParams) -> tuple[NDArray[np.float64], ...]:
+    """``Phi``, ``Gamma`` and the steady gain of :func:`model` and :func:`steady_gain`.
+
+    Raises
+    ------
+    ConfigError
+        (key ``steady_gain``, naming the device) if the model or the gain is not finite: at the
+        extremes of the ranges of the tick, the encoder, the believed motor and the noises, the
+        Riccati equation may have no finite solution.
+    """
+    why = "it is not finite"
+    gain = None
+    try:
+        # quietly: the numbers' warnings on the way to a failed design are the error's, raised below
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            phi, g, q, h, r = model(setup, params)
+            gain = steady_gain(phi, h, q, r)
+    except (ValueError, np.linalg.LinAlgError) as error:  # no finite solution, or a model that is not finite
+        why = str(error).split(".")[0]
+    if gain is None or not (np.isfinite(gain).all() and np.isfinite(phi).all() and np.isfinite(g).all()):
+        raise ConfigError("steady_gain", {"tick_s": setup.dt_s, "counts_per_rev": setup.counts_per_rev,
+                                          "R": setup.resistance_ohm, "L": setup.inductance_H,
+                                          "K": setup.torque_constant_NmA, "J": setup.inertia_kgm2},
+                          "a device (tick, encoder, believed motor) and noises the Kalman filter has a finite steady "
+                          f"gain for ({why}); run without the fused estimator, or with other noises")
+    return phi, g, gain
+
+
 class Fused(Estimator):
     """The Kalman filter of the module docstring; :attr:`resistance_ohm` is its current R."""
 
@@ -227,8 +259,7 @@ class Fused(Estimator):
     def __init__(self, setup: EstimatorSetup, params: FusedParams | None = None) -> None:
         super().__init__(setup)
         self.params = p = params or FusedParams()
-        phi, g, q, h, r = model(setup, p)
-        gain = steady_gain(phi, h, q, r)
+        phi, g, gain = _design(setup, p)
         # rows 0-2 of Phi, columns 1-3 (theta enters only itself; v_d enters the electrical equation
         # as V does, so its column is Gamma's) and of Gamma; rows 3-4 are the random walks, Phi's identity
         self._phi_gamma = tuple(phi[:3, 1:4].ravel().tolist() + g[:3].tolist())

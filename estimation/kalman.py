@@ -82,13 +82,14 @@ class KalmanCVParams:
     Attributes
     ----------
     process_noise_rad2_s3 : float
-        Spectral density q of the white acceleration in rad^2/s^3 (> 0).
+        Spectral density q of the white acceleration in rad^2/s^3 (1e-30 to 1e30).
     """
 
     process_noise_rad2_s3: float = 10.0
 
     def __post_init__(self) -> None:
-        checks.positive("process_noise_rad2_s3", self.process_noise_rad2_s3)
+        checks.between("process_noise_rad2_s3", self.process_noise_rad2_s3, *checks.NOISE_RANGE,
+                       "a noise density whose covariances stay finite numbers")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -98,13 +99,14 @@ class KalmanCAParams:
     Attributes
     ----------
     process_noise_rad2_s5 : float
-        Spectral density q of the white jerk in rad^2/s^5 (> 0).
+        Spectral density q of the white jerk in rad^2/s^5 (1e-30 to 1e30).
     """
 
     process_noise_rad2_s5: float = 1e5
 
     def __post_init__(self) -> None:
-        checks.positive("process_noise_rad2_s5", self.process_noise_rad2_s5)
+        checks.between("process_noise_rad2_s5", self.process_noise_rad2_s5, *checks.NOISE_RANGE,
+                       "a noise density whose covariances stay finite numbers")
 
 
 def gain_schedule(step: Callable[[tuple[float, ...]], tuple[tuple[float, ...], tuple[float, ...]]],

@@ -73,6 +73,21 @@ class LeastSquaresParams:
                                "samples kept and fitted every tick")
 
 
+def _power_sum(n: int, p: int) -> int:
+    """``sum_{i<n} i^p`` for ``p`` from 0 to 4, in closed form (Faulhaber's): a window's normal
+    matrix in O(1), not O(n), so that building the estimator's table of every window up to
+    :data:`~estimation.checks.MAX_WINDOW` stays a fraction of a second."""
+    if p == 0:
+        return n
+    if p == 1:
+        return n * (n - 1) // 2
+    if p == 2:
+        return (n - 1) * n * (2 * n - 1) // 6
+    if p == 3:
+        return (n * (n - 1) // 2) ** 2
+    return (n - 1) * n * (2 * n - 1) * (3 * n * n - 3 * n - 1) // 30
+
+
 def slope_coefficients(length: int, degree: int) -> list[Fraction]:
     """``g_r``, r = 0..2, such that the fitted slope in counts per tick is ``sum_r g_r S_r``.
 
@@ -84,7 +99,7 @@ def slope_coefficients(length: int, degree: int) -> list[Fraction]:
         return g
     size = degree + 1
     # normal matrix N[r][s] = sum_i (-i)^(r+s), augmented with e_1
-    rows = [[Fraction(sum((-i) ** (r + s) for i in range(length))) for s in range(size)]
+    rows = [[Fraction((-1) ** (r + s) * _power_sum(length, r + s)) for s in range(size)]
             + [Fraction(int(r == 1))] for r in range(size)]
     for col in range(size):
         pivot = next(r for r in range(col, size) if rows[r][col] != 0)

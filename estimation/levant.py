@@ -75,7 +75,7 @@ class LevantParams:
     Attributes
     ----------
     accel_bound_rad_s2 : float
-        Bound C on the shaft's acceleration in rad/s^2 (> 0); the default is the bench device's,
+        Bound C on the shaft's acceleration in rad/s^2 (> 0, at most 1e15); the default is the bench device's,
         ``K I_max / J`` rounded up (module docstring).
     """
 
@@ -83,6 +83,8 @@ class LevantParams:
 
     def __post_init__(self) -> None:
         checks.positive("accel_bound_rad_s2", self.accel_bound_rad_s2)
+        checks.between("accel_bound_rad_s2", self.accel_bound_rad_s2, 0.0, 1e15,
+                       "an acceleration whose gains, in counts and ticks, stay finite numbers")
 
 
 class Levant(Estimator):

@@ -34,13 +34,13 @@ class TimeStampParams:
     Attributes
     ----------
     events : int
-        Edge events fitted (integer >= 2).
+        Edge events fitted (integer from 2 to :data:`~estimation.checks.MAX_WINDOW`).
     """
 
     events: int = 4
 
     def __post_init__(self) -> None:
-        checks.integer_at_least("events", self.events, 2)
+        checks.integer_between("events", self.events, 2, checks.MAX_WINDOW, "events kept, each of them every tick")
 
 
 class TimeStamp(Estimator):

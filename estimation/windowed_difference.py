@@ -47,13 +47,14 @@ class EncoderWindow(Estimator):
     def __init__(self, setup: EstimatorSetup, params: EncoderWindowParams | None = None) -> None:
         super().__init__(setup)
         self.params = params or EncoderWindowParams()
-        self._n = round(self.params.window_s / setup.dt_s)
-        if self._n < 1:
-            raise ConfigError("window_s", self.params.window_s, f"at least one tick ({setup.dt_s} s)")
-        if self._n > checks.MAX_WINDOW:
+        ticks = self.params.window_s / setup.dt_s  # compared before it is rounded: 1e308 s is inf ticks
+        if ticks > checks.MAX_WINDOW + 0.5:
             raise ConfigError("window_s", self.params.window_s,
                               f"at most {checks.MAX_WINDOW} ticks ({checks.MAX_WINDOW * setup.dt_s:g} s: samples kept "
                               "every tick)")
+        self._n = round(ticks)
+        if self._n < 1:
+            raise ConfigError("window_s", self.params.window_s, f"at least one tick ({setup.dt_s} s)")
         self._scale = setup.rad_per_count
         # ring buffers of the last n + 1 samples
         self._t = [0.0] * (self._n + 1)

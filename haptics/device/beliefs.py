@@ -23,13 +23,14 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any, Protocol
 
 from estimation import Estimator, EstimatorSetup, checks, make_estimator
 from estimation.errors import ConfigError
 from estimation.registry import EstimatorParams
+from haptics.device.motor import RANGES
 
 __all__ = ["PLANT", "SHORT_NAMES", "Belief", "EstimatorVariant", "ModelBeliefs", "describe_beliefs", "parse_believe"]
 
@@ -53,31 +54,44 @@ class Belief:
 #: The plant's own constant.
 PLANT = Belief(1.0)
 
-#: The check of an absolute believed value, by key (those of :class:`~estimation.EstimatorSetup`).
-_CHECKS: dict[str, Callable[[str, object], float]] = {
-    "resistance_ohm": checks.positive,
-    "inductance_H": checks.non_negative,
-    "torque_constant_NmA": checks.nonzero,
-    "inertia_kgm2": checks.positive,
+#: The range of an absolute believed value, by key (those of :class:`~estimation.EstimatorSetup`): the
+#: motor's (:data:`haptics.device.motor.RANGES`; an inductance of 0 too, and a torque constant of
+#: either sign), and for the inertia at the motor shaft the rotor's and what a handle and a hand
+#: within their ranges reflect through the smallest ratio (2e7 kg m^2).
+_RANGES: dict[str, tuple[float, float]] = {
+    "resistance_ohm": RANGES["resistance_ohm"],
+    "inductance_H": RANGES["inductance_H"],
+    "torque_constant_NmA": RANGES["torque_constant_NmA"],
+    "inertia_kgm2": (1e-12, 1e8),
 }
+#: The range of a factor of the plant's.
+_FACTORS = (1e-3, 1e3)
 _UNITS = {"resistance_ohm": "ohm", "inductance_H": "H", "torque_constant_NmA": "N m/A", "inertia_kgm2": "kg m^2"}
 #: The command line's short names of the keys.
 SHORT_NAMES = {"R": "resistance_ohm", "L": "inductance_H", "K": "torque_constant_NmA", "J": "inertia_kgm2"}
 
 
 def _belief(key: str, raw: object) -> Belief:
-    """``raw`` (a number, or a string ``"Fx"``) as the belief of ``key``."""
+    """``raw`` (a number, or a string ``"Fx"``) as the belief of ``key``, within its range
+    (:data:`_RANGES`, :data:`_FACTORS`): every quantity an estimator derives from it stays finite."""
     if isinstance(raw, Belief):
         return raw
+    low, high = _RANGES[key]
     if isinstance(raw, str):
         factor = math.nan
         if raw.strip().endswith("x"):
             with contextlib.suppress(ValueError):
                 factor = float(raw.strip()[:-1])
-        if not (math.isfinite(factor) and factor > 0):
-            raise ConfigError(key, raw, f'a value in {_UNITS[key]}, or a factor > 0 of the plant\'s such as "1.15x"')
+        if not _FACTORS[0] <= factor <= _FACTORS[1]:
+            raise ConfigError(key, raw, f"a value in {_UNITS[key]} from {low:g} to {high:g}, or a factor from "
+                                        f'{_FACTORS[0]:g} to {_FACTORS[1]:g} of the plant\'s such as "1.15x"')
         return Belief(factor)
-    return Belief(_CHECKS[key](key, raw), relative=False)
+    why = f"a believed motor's, in {_UNITS[key]}"
+    if key == "inductance_H" and checks.finite(key, raw) == 0.0:  # no electrical dynamics
+        return Belief(0.0, relative=False)
+    if key == "torque_constant_NmA":
+        return Belief(checks.magnitude_between(key, raw, low, high, why), relative=False)
+    return Belief(checks.between(key, raw, low, high, why), relative=False)
 
 
 def _beliefs(table: Mapping[str, object]) -> dict[str, Belief]:
@@ -85,8 +99,8 @@ def _beliefs(table: Mapping[str, object]) -> dict[str, Belief]:
     if not isinstance(table, Mapping):
         raise ConfigError("model", table, "a table of believed constants")
     for key in table:
-        if key not in _CHECKS:
-            raise ConfigError(key, table[key], f"no such key; the believed model takes {', '.join(_CHECKS)}")
+        if key not in _RANGES:
+            raise ConfigError(key, table[key], f"no such key; the believed model takes {', '.join(_RANGES)}")
     return {key: _belief(key, raw) for key, raw in table.items()}
 
 
@@ -112,11 +126,11 @@ class ModelBeliefs:
 
     def apply(self, plant: EstimatorSetup) -> EstimatorSetup:
         """``plant`` (the plant's true set-up) with these beliefs in place of its constants."""
-        return dataclasses.replace(plant, **{key: getattr(self, key).of(getattr(plant, key)) for key in _CHECKS})
+        return dataclasses.replace(plant, **{key: getattr(self, key).of(getattr(plant, key)) for key in _RANGES})
 
     def table(self) -> dict[str, str | float]:
         """Each constant as a TOML file spells it (:meth:`Belief.spelled`), by key."""
-        return {key: getattr(self, key).spelled() for key in _CHECKS}
+        return {key: getattr(self, key).spelled() for key in _RANGES}
 
 
 def describe_beliefs(believed: EstimatorSetup, plant: EstimatorSetup) -> str:
@@ -148,9 +162,9 @@ def parse_believe(text: str) -> dict[str, str | float]:
     for item in (x.strip() for x in text.split(",")):
         name, sep, value = item.partition("=")
         key = SHORT_NAMES.get(name.strip(), name.strip())
-        if not sep or key not in _CHECKS:
+        if not sep or key not in _RANGES:
             raise ConfigError("believe", item, f"KEY=VALUE with KEY among {', '.join(SHORT_NAMES)}, "
-                                               f"{', '.join(_CHECKS)}, and VALUE a number or a factor such as 1.15x")
+                                               f"{', '.join(_RANGES)}, and VALUE a number or a factor such as 1.15x")
         value = value.strip()
         try:
             table[key] = float(value)

@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+import sys
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -49,17 +50,35 @@ from haptics.device.mechanism import MechanismParams
 from haptics.device.motor import DCMotorParams
 from haptics.device.sensors import AnalogSensorParams, EncoderParams
 
-__all__ = ["AUTO_STEP", "ESTIMATORS", "MODEL", "PRESET", "VARIANTS", "DeviceConfig", "Integrator", "SimulationParams",
-           "believing", "config_from_dict", "device_from_properties", "dump_config", "estimators_from_properties",
-           "flat_config", "from_preset", "load_config"]
+__all__ = ["AUTO_STEP", "ESTIMATORS", "MAX_TICK_S", "MIN_TICK_S", "MODEL", "PRESET", "VARIANTS", "DeviceConfig",
+           "Integrator", "SimulationParams", "believing", "config_from_dict", "device_from_properties", "dump_config",
+           "estimators_from_properties", "flat_config", "from_preset", "load_config", "tick_of_rate"]
 
 
 #: Fewest physics steps per tick.
 MIN_SUBSTEPS = 10
-#: Most physics steps per tick an explicit step may ask for.
+#: Most physics steps per tick, an explicit step's or the auto step's.
 MAX_SUBSTEPS = 1000
 #: Shortest tick, s (100 kHz).
 MIN_TICK_S = 1e-5
+#: Longest tick, s (1 Hz).
+MAX_TICK_S = 1.0
+
+
+def tick_of_rate(key: str, rate_Hz: object) -> float:
+    """The tick of a loop rate given as ``key`` (``1 / rate_Hz``, s).
+
+    Raises
+    ------
+    ConfigError
+        (key ``key``) unless the tick is from :data:`MIN_TICK_S` to :data:`MAX_TICK_S`.
+    """
+    tick = 1.0 / checks.positive(key, rate_Hz)
+    if not MIN_TICK_S <= tick <= MAX_TICK_S:  # the tick compared, as SimulationParams compares it
+        raise ConfigError(key, rate_Hz, f"a rate from {1 / MAX_TICK_S:g} to {1 / MIN_TICK_S:g} Hz (a tick the "
+                                        "simulation takes)")
+    return tick
+
 
 #: The word of :attr:`SimulationParams.physics_step_s` that derives the step from the motor.
 AUTO_STEP = "auto"
@@ -80,13 +99,14 @@ class SimulationParams:
     Attributes
     ----------
     tick_s : float
-        Control tick, s (1e-3 s for 1 kHz, > 0).
+        Control tick, s (1e-3 s for 1 kHz; 1e-5 to 1).
     physics_step_s : float or "auto"
         MuJoCo step, s. ``"auto"`` (the default) derives it from the motor
         (:func:`haptics.device.timing.substeps`): the largest whole fraction of the tick no longer
         than half the electrical time constant L/R and a hundredth of the mechanical one R J/K^2,
-        and never more than tick_s / 10. A number (> 0) must divide the tick a whole number of
-        times, at least 10; a step coarser than the motor's bound is allowed, with a warning
+        never more than tick_s / 10 and never less than tick_s / 1000 (with a warning, for a motor
+        that would need more). A number (> 0) must divide the tick a whole number of times, at
+        least 10; a step coarser than the motor's bound is allowed, with a warning
         naming the ratio (:func:`haptics.device.timing.step_warning`).
     integrator : Integrator
         MuJoCo's integrator: ``"implicitfast"`` (the default: stable with any damping, first
@@ -107,6 +127,9 @@ class SimulationParams:
             raise ConfigError("tick_s", self.tick_s, f"at least {MIN_TICK_S:g} s (a rate of at most "
                                                      f"{1 / MIN_TICK_S:g} Hz: a tick's work takes tens of "
                                                      "microseconds)")
+        if self.tick_s > MAX_TICK_S:
+            raise ConfigError("tick_s", self.tick_s, f"at most {MAX_TICK_S:g} s (a rate of at least "
+                                                     f"{1 / MAX_TICK_S:g} Hz: a haptic loop's)")
         if isinstance(self.physics_step_s, str):
             if self.physics_step_s != AUTO_STEP:
                 raise ConfigError("physics_step_s", self.physics_step_s, f'a step in s, or "{AUTO_STEP}"')
@@ -358,9 +381,9 @@ def load_config(path: str | Path, base: DeviceConfig | None = None) -> DeviceCon
         On an unreadable or malformed file, and on any bad section, key or value.
     """
     path = Path(path)
-    if path.exists() and not path.is_file():
-        raise ConfigError("config", str(path), "a regular file (this is a directory, a device or a pipe)")
     try:
+        if path.exists() and not path.is_file():
+            raise ConfigError("config", str(path), "a regular file (this is a directory, a device or a pipe)")
         with path.open("rb") as f:
             data = tomllib.load(f)
     except OSError as error:
@@ -369,6 +392,9 @@ def load_config(path: str | Path, base: DeviceConfig | None = None) -> DeviceCon
         raise ConfigError("config", str(path), f"valid TOML ({error})") from None
     except UnicodeDecodeError:
         raise ConfigError("config", str(path), "a TOML file, which is UTF-8 text (this one is not)") from None
+    except ValueError:  # an integer of more digits than Python converts
+        raise ConfigError("config", str(path), f"a TOML file whose integers have at most "
+                                               f"{sys.get_int_max_str_digits()} digits") from None
     except RecursionError:
         raise ConfigError("config", str(path), "a TOML file nested less deeply") from None
     return config_from_dict(data, base)

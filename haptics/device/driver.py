@@ -51,15 +51,15 @@ class DriverParams:
         ``"current"`` (command in A, the default: haptic devices render torque) or ``"voltage"``
         (PWM H-bridge, command in V); the word is accepted and stored as the member.
     supply_V : float
-        Bridge supply voltage, V, also the voltage limit (> 0).
+        Bridge supply voltage, V, also the voltage limit (1e-3 to 1e4).
     pwm_frequency_Hz : float
-        PWM carrier frequency, Hz (> 0), sets the dead-time error.
+        PWM carrier frequency, Hz (1 to 1e8), sets the dead-time error.
     duty_bits : int
         Duty-cycle resolution in bits (1 to 32): ``2**duty_bits`` steps over [-1, 1].
     dead_time_s : float
-        Dead time per switching edge, s (>= 0).
+        Dead time per switching edge, s (>= 0, at most half a PWM period: ``2 t_dead f_pwm <= 1``).
     current_limit_A : float
-        Largest current command, A (> 0), current mode.
+        Largest current command, A (1e-6 to 1e4), current mode.
     """
 
     mode: DriveMode = DriveMode.CURRENT
@@ -73,13 +73,17 @@ class DriverParams:
         if self.mode not in tuple(DriveMode):
             raise ConfigError("mode", self.mode, f"one of {', '.join(DriveMode)}")
         object.__setattr__(self, "mode", DriveMode(self.mode))
-        checks.positive("supply_V", self.supply_V)
-        checks.positive("pwm_frequency_Hz", self.pwm_frequency_Hz)
-        checks.integer_at_least("duty_bits", self.duty_bits, 1)
-        if self.duty_bits > 32:
-            raise ConfigError("duty_bits", self.duty_bits, "an integer from 1 to 32")
+        # wide enough for any motor driver, narrow enough that the duty, the dead-time error and
+        # the torque (K times the current) stay finite numbers
+        checks.between("supply_V", self.supply_V, 1e-3, 1e4, "a motor driver's supply, V")
+        checks.between("pwm_frequency_Hz", self.pwm_frequency_Hz, 1.0, 1e8, "a PWM carrier, Hz")
+        checks.integer_between("duty_bits", self.duty_bits, 1, 32, "bits of a duty cycle")
         checks.non_negative("dead_time_s", self.dead_time_s)
-        checks.positive("current_limit_A", self.current_limit_A)
+        if 2.0 * self.dead_time_s * self.pwm_frequency_Hz > 1.0:
+            half = 0.5 / self.pwm_frequency_Hz
+            raise ConfigError("dead_time_s", self.dead_time_s,
+                              f"at most half a PWM period, {half:g} s at {self.pwm_frequency_Hz:g} Hz")
+        checks.between("current_limit_A", self.current_limit_A, 1e-6, 1e4, "a drive's current, A")
 
     @property
     def dead_time_error_V(self) -> float:

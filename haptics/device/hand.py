@@ -26,11 +26,11 @@ class HandParams:
     Attributes
     ----------
     inertia_kgm2 : float
-        Inertia the gripping hand adds to the handle, kg m^2 (>= 0).
+        Inertia the gripping hand adds to the handle, kg m^2 (0 to 10).
     stiffness_Nm_rad : float
-        Grip stiffness k, N m/rad (>= 0).
+        Grip stiffness k, N m/rad (0 to 1e18).
     damping_Nms_rad : float
-        Grip damping b, N m s/rad (>= 0).
+        Grip damping b, N m s/rad (0 to 1e18).
     """
 
     inertia_kgm2: float = 2.0e-5
@@ -38,9 +38,12 @@ class HandParams:
     damping_Nms_rad: float = 2.0e-3
 
     def __post_init__(self) -> None:
-        checks.non_negative("inertia_kgm2", self.inertia_kgm2)
-        checks.non_negative("stiffness_Nm_rad", self.stiffness_Nm_rad)
-        checks.non_negative("damping_Nms_rad", self.damping_Nms_rad)
+        # an inertia reflected to the motor that stays finite, and an impedance whose torques do at
+        # any angle and speed, with room for the velocity experiment's dynamometer (a damping of
+        # 100 K^2/R times the ratio squared: up to 1e16 N m s/rad within the motor's and ratio's ranges)
+        checks.between("inertia_kgm2", self.inertia_kgm2, 0.0, 10.0, "a hand's, kg m^2")
+        checks.between("stiffness_Nm_rad", self.stiffness_Nm_rad, 0.0, 1e18, "a grip's, N m/rad")
+        checks.between("damping_Nms_rad", self.damping_Nms_rad, 0.0, 1e18, "a grip's or a dynamometer's, N m s/rad")
 
 
 class Intent:

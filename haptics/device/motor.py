@@ -20,12 +20,12 @@ from dataclasses import dataclass
 
 from estimation import checks
 
-__all__ = ["DCMotorParams"]
+__all__ = ["RANGES", "DCMotorParams"]
 
 
 #: The range of each motor constant (inductance: 0 too, for no electrical dynamics).
-_RANGES = (("resistance_ohm", 1e-4, 1e4), ("inductance_H", 1e-9, 1.0), ("torque_constant_NmA", 1e-5, 10.0),
-           ("rotor_inertia_kgm2", 1e-12, 10.0))
+RANGES = {"resistance_ohm": (1e-4, 1e4), "inductance_H": (1e-9, 1.0), "torque_constant_NmA": (1e-5, 10.0),
+          "rotor_inertia_kgm2": (1e-12, 10.0), "viscous_friction_Nms": (0.0, 1e3), "coulomb_friction_Nm": (0.0, 1e3)}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -44,9 +44,9 @@ class DCMotorParams:
     rotor_inertia_kgm2 : float
         Rotor inertia J, kg m^2 (1e-12 to 10).
     viscous_friction_Nms : float
-        Viscous friction b at the motor shaft, N m s/rad (>= 0).
+        Viscous friction b at the motor shaft, N m s/rad (0 to 1e3).
     coulomb_friction_Nm : float
-        Coulomb (brush and bearing) friction at the motor shaft, N m (>= 0).
+        Coulomb (brush and bearing) friction at the motor shaft, N m (0 to 1e3).
     """
 
     resistance_ohm: float = 2.32
@@ -59,12 +59,10 @@ class DCMotorParams:
     def __post_init__(self) -> None:
         # the ranges of brushed DC motors, from micromotors to kilowatt machines, wide enough for any
         # device and narrow enough that every derived quantity (time constants, K^2/R, the physics
-        # step) stays a finite number
-        for key, low, high in _RANGES:
+        # step, the friction torques) stays a finite number
+        for key, (low, high) in RANGES.items():
             if not (key == "inductance_H" and self.inductance_H == 0.0):  # 0: no electrical dynamics
                 checks.between(key, getattr(self, key), low, high, "a brushed DC motor's")
-        checks.non_negative("viscous_friction_Nms", self.viscous_friction_Nms)
-        checks.non_negative("coulomb_friction_Nm", self.coulomb_friction_Nm)
 
     @property
     def electrical_time_constant_s(self) -> float:

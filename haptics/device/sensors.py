@@ -47,6 +47,12 @@ __all__ = ["AnalogChannel", "AnalogSensorParams", "Encoder", "EncoderParams"]
 _NOISE_BLOCK = 4096
 #: The most conversions per tick a channel simulates.
 MAX_OVERSAMPLING = 1024
+#: The largest voltage of an analog channel, V: its zero, its ADC's rails, its noise and offset at the output.
+_MAX_V = 1e3
+#: The narrowest ADC input range, V.
+_MIN_SPAN_V = 1e-6
+#: The lowest finite bandwidth, Hz (a time constant of 1.8 days).
+_MIN_BANDWIDTH_HZ = 1e-3
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -58,7 +64,7 @@ class EncoderParams:
     counts_per_rev : int
         Counts per motor revolution after quadrature decoding (integer >= 1).
     timer_resolution_s : float
-        Resolution of the edge capture timer, s (> 0).
+        Resolution of the edge capture timer, s (1e-12 to 1).
     """
 
     counts_per_rev: int = 4096
@@ -67,7 +73,8 @@ class EncoderParams:
     def __post_init__(self) -> None:
         checks.integer_between("counts_per_rev", self.counts_per_rev, 1, 2**53,
                                "counts a float64 holds exactly; the ideal encoder of the Z-width theory is 2^40")
-        checks.positive("timer_resolution_s", self.timer_resolution_s)
+        checks.between("timer_resolution_s", self.timer_resolution_s, 1e-12, 1.0,
+                       "a capture timer's, s: a time over it stays a finite count")
 
 
 class Encoder:
@@ -97,19 +104,21 @@ class AnalogSensorParams:
     Attributes
     ----------
     sensitivity_V_per_unit : float
-        Transducer output per unit of the measured quantity (V/A or V/V, != 0).
+        Transducer output per unit of the measured quantity (V/A or V/V), of magnitude 1e-9 to
+        1e9 (negative for an inverted output).
     zero_V : float
-        Transducer output at zero input, V.
+        Transducer output at zero input, V (-1e3 to 1e3).
     noise_rms : float
-        White noise per conversion, rms, in the measured unit (>= 0).
+        White noise per conversion, rms, in the measured unit (>= 0; at most 1e3 V at the
+        transducer's output, ``noise_rms * |sensitivity_V_per_unit| <= 1e3``).
     offset : float
-        Input-referred offset in the measured unit.
+        Input-referred offset in the measured unit (at most 1e3 V at the output, as the noise).
     bandwidth_Hz : float
-        First-order bandwidth, Hz (> 0; ``inf`` for an ideal sensor).
+        First-order bandwidth, Hz (at least 1e-3; ``inf`` for an ideal sensor).
     adc_bits : int
         ADC resolution (integer from 0 to 32; 0 for an ideal converter).
     adc_low_V, adc_high_V : float
-        ADC input range, V (low < high).
+        ADC input range, V (each from -1e3 to 1e3, high at least 1e-6 above low).
     oversampling : int
         Conversions averaged per tick (integer >= 1).
     """
@@ -125,20 +134,28 @@ class AnalogSensorParams:
     oversampling: int = 1
 
     def __post_init__(self) -> None:
-        checks.nonzero("sensitivity_V_per_unit", self.sensitivity_V_per_unit)
-        checks.between("zero_V", self.zero_V, -1e3, 1e3, "an ADC's zero, in volts")
+        # ranges wide enough for any transducer and ADC, narrow enough that every voltage, LSB and
+        # code derived from them stays a finite number
+        gain = abs(checks.magnitude_between("sensitivity_V_per_unit", self.sensitivity_V_per_unit, 1e-9, 1e9,
+                                            "a transducer's gain"))
+        checks.between("zero_V", self.zero_V, -_MAX_V, _MAX_V, "an ADC's zero, in volts")
         checks.non_negative("noise_rms", self.noise_rms)
         checks.finite("offset", self.offset)
+        for key, low in (("noise_rms", 0.0), ("offset", -_MAX_V / gain)):
+            if abs(getattr(self, key)) * gain > _MAX_V:
+                raise ConfigError(key, getattr(self, key), f"a value from {low:g} to {_MAX_V / gain:g} (at most "
+                                                           f"{_MAX_V:g} V at the transducer's output, at "
+                                                           f"sensitivity_V_per_unit = {self.sensitivity_V_per_unit:g})")
         if isinstance(self.bandwidth_Hz, bool) or not isinstance(self.bandwidth_Hz, int | float) \
-                or not self.bandwidth_Hz > 0:
-            raise ConfigError("bandwidth_Hz", self.bandwidth_Hz, "a number > 0 (inf for an ideal sensor)")
-        checks.integer_at_least("adc_bits", self.adc_bits, 0)
-        if self.adc_bits > 32:
-            raise ConfigError("adc_bits", self.adc_bits, "an integer from 0 to 32")
-        checks.finite("adc_low_V", self.adc_low_V)
-        checks.finite("adc_high_V", self.adc_high_V)
-        if not self.adc_high_V > self.adc_low_V:
-            raise ConfigError("adc_high_V", self.adc_high_V, f"a voltage above adc_low_V ({self.adc_low_V})")
+                or not self.bandwidth_Hz >= _MIN_BANDWIDTH_HZ:
+            raise ConfigError("bandwidth_Hz", self.bandwidth_Hz, f"a number >= {_MIN_BANDWIDTH_HZ:g} (inf for an ideal "
+                                                                 "sensor; a lower one's time constant is days)")
+        checks.integer_between("adc_bits", self.adc_bits, 0, 32, "bits of an ADC")
+        checks.between("adc_low_V", self.adc_low_V, -_MAX_V, _MAX_V, "an ADC's input, in volts")
+        checks.between("adc_high_V", self.adc_high_V, -_MAX_V, _MAX_V, "an ADC's input, in volts")
+        if not self.adc_high_V - self.adc_low_V >= _MIN_SPAN_V:
+            raise ConfigError("adc_high_V", self.adc_high_V, f"a voltage at least {_MIN_SPAN_V:g} V above adc_low_V "
+                                                             f"({self.adc_low_V})")
         checks.integer_between("oversampling", self.oversampling, 1, MAX_OVERSAMPLING,
                                "conversions per tick, each simulated: an ADC makes tens per tick")
 

@@ -15,17 +15,18 @@ one with the current at its start). What is left is of first order in ``h``:
 Both are within 0.5 % of the exact step response (speed and current 1 ms into a voltage step, or a
 current command) when ``h <= tau_e / ELECTRICAL_STEPS`` and ``h <= tau_m / MECHANICAL_STEPS``.
 With ``physics_step_s = "auto"`` the step is the largest whole fraction of the tick within both
-bounds, and never more than ``tick_s / MIN_SUBSTEPS``. A motor without inductance has no
-electrical state (its back-EMF acts as a damping that the integrator treats implicitly) and no
-bound. An explicit step coarser than the bound runs as given, and :func:`step_warning` says by
-how much.
+bounds, and never more than ``tick_s / MIN_SUBSTEPS`` nor less than ``tick_s / MAX_SUBSTEPS`` (a
+motor whose time constants are shorter than that, L/R of picoseconds, would take billions of steps
+a tick). A motor without inductance has no electrical state (its back-EMF acts as a damping that
+the integrator treats implicitly) and no bound. A step coarser than the bound, explicit or the
+auto step held at ``MAX_SUBSTEPS``, runs as given, and :func:`step_warning` says by how much.
 """
 
 from __future__ import annotations
 
 import math
 
-from haptics.device.config import AUTO_STEP, MIN_SUBSTEPS, DeviceConfig
+from haptics.device.config import AUTO_STEP, MAX_SUBSTEPS, MIN_SUBSTEPS, DeviceConfig
 
 __all__ = ["ELECTRICAL_STEPS", "MECHANICAL_STEPS", "largest_step_s", "physics_step_s", "step_warning", "substeps"]
 
@@ -37,8 +38,9 @@ MECHANICAL_STEPS = 100.0
 
 
 def _time_constants(config: DeviceConfig) -> tuple[float, float]:
+    """The plant's L/R and R J/K^2 (its own inertia, whatever the estimators believe)."""
     motor = config.motor
-    return motor.electrical_time_constant_s, motor.mechanical_time_constant_s(config.estimator_setup().inertia_kgm2)
+    return motor.electrical_time_constant_s, motor.mechanical_time_constant_s(config.plant_setup().inertia_kgm2)
 
 
 def largest_step_s(config: DeviceConfig) -> float:
@@ -52,8 +54,8 @@ def largest_step_s(config: DeviceConfig) -> float:
 
 def substeps(config: DeviceConfig) -> int:
     """Physics steps per tick: ``tick_s / physics_step_s`` for an explicit step; for ``"auto"``,
-    the fewest (at least :data:`~haptics.device.config.MIN_SUBSTEPS`) whose step is within
-    :func:`largest_step_s`."""
+    the fewest (at least :data:`~haptics.device.config.MIN_SUBSTEPS`, at most
+    :data:`~haptics.device.config.MAX_SUBSTEPS`) whose step is within :func:`largest_step_s`."""
     sim = config.simulation
     if sim.physics_step_s != AUTO_STEP:
         return round(sim.tick_s / sim.physics_step_s)
@@ -61,8 +63,13 @@ def substeps(config: DeviceConfig) -> int:
 
 
 def _auto_substeps(config: DeviceConfig) -> int:
+    return min(MAX_SUBSTEPS, max(MIN_SUBSTEPS, _needed(config)))
+
+
+def _needed(config: DeviceConfig) -> int:
+    """The steps a tick the motor's bound asks for (:func:`largest_step_s`)."""
     # the ratio rounded first, so a tick that is a whole multiple of the bound gets that many steps
-    return max(MIN_SUBSTEPS, math.ceil(round(config.simulation.tick_s / largest_step_s(config), 9)))
+    return math.ceil(round(config.simulation.tick_s / largest_step_s(config), 9))
 
 
 def physics_step_s(config: DeviceConfig) -> float:
@@ -71,17 +78,22 @@ def physics_step_s(config: DeviceConfig) -> float:
 
 
 def step_warning(config: DeviceConfig) -> str | None:
-    """One line naming by how much an explicit ``physics_step_s`` exceeds the motor's bound
-    (:func:`largest_step_s`); ``None`` when it does not, or for ``"auto"``."""
+    """One line naming by how much the physics step exceeds the motor's bound
+    (:func:`largest_step_s`): an explicit ``physics_step_s``, or the auto step held at
+    :data:`~haptics.device.config.MAX_SUBSTEPS`; ``None`` when it does not."""
     sim = config.simulation
-    if sim.physics_step_s == AUTO_STEP:
-        return None
     bound = largest_step_s(config)
-    ratio = sim.physics_step_s / bound
+    step = physics_step_s(config)
+    ratio = step / bound
     if ratio <= 1.0 + 1e-9:
         return None
     tau_e, tau_m = _time_constants(config)
+    constants = (f"{1e3 * bound:.3g} ms (L/R = {1e3 * tau_e:.3g} ms / {ELECTRICAL_STEPS:g}, R J/K^2 = "
+                 f"{1e3 * tau_m:.3g} ms / {MECHANICAL_STEPS:g}): its current and speed may be off the exact motor's "
+                 "by more than 0.5 %")
+    if sim.physics_step_s == AUTO_STEP:
+        return (f'simulation.physics_step_s = "{AUTO_STEP}" takes at most {MAX_SUBSTEPS} steps per tick, '
+                f"{step:.3g} s, {ratio:.3g} times the largest step for this motor, {constants} (it asks for "
+                f"{_needed(config):.3g} steps per tick)")
     return (f"simulation.physics_step_s = {sim.physics_step_s:g} s is {ratio:.3g} times the largest step for "
-            f"this motor, {1e3 * bound:.3g} ms (L/R = {1e3 * tau_e:.3g} ms / {ELECTRICAL_STEPS:g}, R J/K^2 = "
-            f"{1e3 * tau_m:.3g} ms / {MECHANICAL_STEPS:g}): its current and speed may be off the exact motor's by "
-            f'more than 0.5 %; "{AUTO_STEP}" takes {_auto_substeps(config)} steps per tick')
+            f'this motor, {constants}; "{AUTO_STEP}" takes {_auto_substeps(config)} steps per tick')

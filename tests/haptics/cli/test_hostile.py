@@ -85,7 +85,7 @@ def test_the_config_file_is_never_the_recording(tmp_path: Path):
     (lambda: AnalogSensorParams(oversampling=10**9), r"oversampling = 1000000000: expected an integer from 1 to 1024"),
     (lambda: SimulationParams(physics_step_s=1e-9), r"physics_step_s = 1e-09: expected at least tick_s / 1000"),
     (lambda: SimulationParams(tick_s=1e-9), r"tick_s = 1e-09: expected at least 1e-05 s"),
-    (lambda: FoawParams(window_max=10**8), r"window_max = 100000000: expected an integer from 1 to 10000"),
+    (lambda: FoawParams(window_max=10**8), r"window_max = 100000000: expected an integer from 1 to 256"),
     (lambda: LeastSquaresParams(window=10**8), r"window = 100000000: expected an integer from"),
     (lambda: tick_count(1e6, 1e-3), r"duration = 1000000.0: expected at most 3600 s at a 0.001 s tick"),
 ])

@@ -90,9 +90,11 @@ def test_a_factor_follows_the_plant_and_a_value_does_not():
 
 
 @pytest.mark.parametrize(("table", "message"), [
-    ({"resistance_ohm": "1.15"}, "estimators.model.resistance_ohm = '1.15': expected a value in ohm, or a factor > 0"),
-    ({"resistance_ohm": "-1x"}, "estimators.model.resistance_ohm = '-1x': expected a value in ohm, or a factor > 0"),
-    ({"resistance_ohm": 0.0}, "estimators.model.resistance_ohm = 0.0: expected a number > 0"),
+    ({"resistance_ohm": "1.15"}, "estimators.model.resistance_ohm = '1.15': expected a value in ohm from 0.0001 to "
+                                 "10000, or a factor from 0.001 to 1000"),
+    ({"resistance_ohm": "-1x"}, "estimators.model.resistance_ohm = '-1x': expected a value in ohm from 0.0001 to "
+                                "10000, or a factor from 0.001 to 1000"),
+    ({"resistance_ohm": 0.0}, "estimators.model.resistance_ohm = 0.0: expected a value from 0.0001 to 10000"),
     ({"inductance": 1e-4}, "estimators.model.inductance = 0.0001: expected no such key; the believed model takes"),
     ("1.15x", "estimators.model = '1.15x': expected a table of believed constants"),
 ])
