@@ -8,6 +8,8 @@ import json
 import math
 import os
 import sys
+import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -18,9 +20,14 @@ from haptics.device.presets import PRESETS
 from haptics.device.timing import step_warning
 from haptics.loop.realtime import RealtimeParams
 
-__all__ = ["BELIEVE_HELP", "Parser", "VersionAction", "add_device_options", "add_realtime_options", "believe",
-           "device_config", "has_display", "installed_version", "out_dir", "positive_float", "realtime_params",
-           "report", "seed", "speeds", "warn_step"]
+__all__ = ["BELIEVE_HELP", "INCOMPLETE", "Parser", "VersionAction", "add_device_options", "add_realtime_options",
+           "believe", "device_config", "has_display", "installed_version", "out_dir", "positive_float",
+           "realtime_params", "report", "seed", "speeds", "warn_step", "written"]
+
+#: Exit status of a command that went to its end but lost what it was asked for: a run's
+#: recording, or a board that sent no frame (``haptics run``), an experiment's files (the disk
+#: filled): what was lost is said, and the results are printed all the same.
+INCOMPLETE = 3
 
 
 class Parser(argparse.ArgumentParser):
@@ -28,6 +35,15 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"haptics: error: {message}\n")
+
+    def _get_values(self, action: argparse.Action, arg_strings: list[str]) -> Any:
+        # argparse before Python 3.12 drops a "--" given as an option's own value (--out=--) and
+        # returns an empty list for it, of no type and past every check: it is the value given
+        if action.option_strings and action.nargs is None and arg_strings == ["--"]:
+            value = self._get_value(action, "--")
+            self._check_value(action, value)
+            return value
+        return super()._get_values(action, arg_strings)
 
 
 def installed_version() -> str:
@@ -86,24 +102,49 @@ def speeds(text: str) -> tuple[float, ...]:
 
 
 def out_dir(path: Path) -> Path:
-    """``path``, created if need be, for an experiment's figures and JSON.
+    """``path``, created if need be, for an experiment's figures and JSON, and a file created and
+    removed in it: before the work, what can be known of whether its results can be written.
 
     Raises
     ------
     ConfigError
-        (key ``out``) if it cannot be created.
+        (key ``out``) if it is not a directory, or cannot be created or written in.
     """
     try:
+        if path.exists() and not path.is_dir():
+            raise ConfigError("out", str(path), "a directory (this is a file, a device or a pipe)")
         path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
     except OSError as error:
-        raise ConfigError("out", str(path), f"a directory that can be created ({error.strerror})") from None
+        raise ConfigError("out", str(path), f"a directory that can be created and written in "
+                                            f"({error.strerror or error})") from None
     return path
 
 
-def report(path: Path, summary: dict[str, Any], text: str, *, as_json: bool) -> None:
-    """Write ``summary`` to ``path`` as indented JSON, then print it on one line (``as_json``) or ``text``."""
-    path.write_text(json.dumps(summary, indent=2) + "\n")
-    print(json.dumps(summary) if as_json else text)
+def written(out: Path, write: Callable[[], object]) -> ConfigError | None:
+    """Call ``write``, which writes an experiment's files into ``out``; the error (key ``out``,
+    naming the file) if one could not be written: a disk that filled during the work."""
+    try:
+        write()
+    except OSError as error:
+        name = Path(error.filename).name if error.filename else "a file"
+        return ConfigError("out", str(out), f"a directory the results can be written to ({name}: "
+                                            f"{error.strerror or error}); they are printed only")
+    return None
+
+
+def report(path: Path, summary: dict[str, Any], text: str, *, as_json: bool, lost: ConfigError | None = None) -> int:
+    """Write ``summary`` to ``path`` as indented JSON, unless a file written before it was ``lost``
+    (:func:`written`), then print it on one line (``as_json``) or ``text``; the exit status: 0, or
+    :data:`INCOMPLETE` after the error's line on stderr if a file could not be written."""
+    if lost is None:
+        lost = written(path.parent, lambda: path.write_text(json.dumps(summary, indent=2) + "\n"))
+    print(json.dumps(summary) if as_json else text, flush=True)
+    if lost is not None:
+        print(f"haptics: error: {lost}", file=sys.stderr)
+        return INCOMPLETE
+    return 0
 
 
 #: The help of ``--believe``.

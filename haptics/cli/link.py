@@ -8,6 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
+from estimation.errors import ConfigError
 from haptics.cli.args import add_device_options, add_realtime_options, device_config, realtime_params, seed
 
 __all__ = ["add_parsers"]
@@ -46,6 +47,8 @@ def _emulate(args: argparse.Namespace) -> int:
     rt = realtime_params(args)
     sc = scenario(args.scene)
     config = device_config(args, sc.device)
+    if not 0 <= args.watchdog_ms <= 0xFFFF:  # before it is made seconds: 1e400 ms would overflow a float
+        raise ConfigError("watchdog_ms", args.watchdog_ms, "whole milliseconds from 1 to 65535")
     params = BoardParams(axes=args.axes, watchdog_s=args.watchdog_ms / 1e3, link_path=args.link,
                          injections=parse_injections(args.inject))
     if args.firmware:

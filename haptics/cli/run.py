@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 from estimation.errors import ConfigError
 from haptics.cli.args import (
+    INCOMPLETE,
     add_device_options,
     add_realtime_options,
     believe,
@@ -128,7 +129,7 @@ def _shadows(text: str, source: str) -> tuple[str, ...] | None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from haptics.device.config import AUTO_STEP, MIN_SUBSTEPS
+    from haptics.device.config import AUTO_STEP, MIN_SUBSTEPS, tick_of_rate
     from haptics.loop.params import LoopParams
     from haptics.loop.passivity import PassivityParams
     from haptics.scenarios.catalog import scenario
@@ -138,7 +139,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.rate is not None:
         # "auto" derives the step for the new tick; an explicit step is kept where it fits, never
         # fewer than MIN_SUBSTEPS per tick
-        tick = 1.0 / args.rate
+        tick = tick_of_rate("rate", args.rate)
         step = config.simulation.physics_step_s
         if step != AUTO_STEP:
             step = tick / max(MIN_SUBSTEPS, round(tick / step))
@@ -230,10 +231,6 @@ def _run_loop(args: argparse.Namespace, sc: Any, config: Any, params: Any, recor
     if stopped:
         return 128 + stopped[0]
     return INCOMPLETE if lost else 0
-
-
-#: Exit status of a run that went on but lost what it was asked for (:func:`_what_was_lost`).
-INCOMPLETE = 3
 
 
 def _what_was_lost(summary: dict[str, Any]) -> list[str]:

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from estimation import checks
 from estimation.errors import ConfigError
-from haptics.cli.args import add_device_options, device_config, out_dir, report
+from haptics.cli.args import add_device_options, device_config, out_dir, report, written
+from haptics.device.mechanism import MAX_HANDLE_FRICTION
 from haptics.experiments.progress import Progress, progress
 from haptics.experiments.sweep import check_scheduler
 
@@ -115,8 +115,7 @@ def _zwidth(args: argparse.Namespace) -> int:
         raise ConfigError("ideal", args.ideal, "either --ideal or a device (--preset, --config, --believe), not both")
     base = scenario("wall").device
     if args.ideal is not None:
-        if not (math.isfinite(args.ideal) and args.ideal >= 0):
-            raise ConfigError("ideal", args.ideal, "a physical damping >= 0, N m s/rad")
+        checks.between("ideal", args.ideal, 0.0, MAX_HANDLE_FRICTION, "a physical damping, N m s/rad")
         config = ideal_device(args.ideal, base.simulation.tick_s)
         device = f"the ideal device (b = {args.ideal:g} N m s/rad)"
     elif _own_device(args):
@@ -137,10 +136,11 @@ def _zwidth(args: argparse.Namespace) -> int:
     with progress("zwidth", n, "point") as bar:
         zmap = sweep(sources, grid, config, probe=probe, passivity=args.passivity == "on", seed=args.seed,
                      workers=args.workers, scheduler=args.scheduler, progress=bar)
-    write_map_figure(zmap, config, args.out / "map.png",
-                     title=f"Wall stiffness and damping rendered stably on {device}, "
-                           f"passivity controller {args.passivity}")
-    return _write(args, zmap, device, ("map.png", "points.csv", "summary.json"), f"{n / zmap.elapsed_s:.1f} points/s")
+    lost = written(args.out, lambda: write_map_figure(
+        zmap, config, args.out / "map.png",
+        title=f"Wall stiffness and damping rendered stably on {device}, passivity controller {args.passivity}"))
+    return _write(args, zmap, device, ("map.png", "points.csv", "summary.json"), f"{n / zmap.elapsed_s:.1f} points/s",
+                  lost)
 
 
 def _effects(args: argparse.Namespace, config: DeviceConfig, device: str, probe: ProbeParams) -> int:
@@ -156,24 +156,29 @@ def _effects(args: argparse.Namespace, config: DeviceConfig, device: str, probe:
     with progress("zwidth --effects", n, "bisection") as bar:
         result = run_effects(config, sources=sources, probe=probe, passivity=args.passivity == "on", seed=args.seed,
                              workers=args.workers, scheduler=args.scheduler, progress=bar)
-    write_effects_figure(result, config, args.out / "effects.png",
-                         title=f"What moves the stability boundary of a wall on {device}, "
-                               f"passivity controller {args.passivity}")
-    write_cycles_figure(result, args.out / "limit_cycles.png")
+
+    def figures() -> None:
+        write_effects_figure(result, config, args.out / "effects.png",
+                             title=f"What moves the stability boundary of a wall on {device}, "
+                                   f"passivity controller {args.passivity}")
+        write_cycles_figure(result, args.out / "limit_cycles.png")
+
+    lost = written(args.out, figures)
     return _write(args, result, device, ("effects.png and limit_cycles.png", "effects.csv", "effects.json"),
-                  f"{result.to_json()['runs']} points run, {len(result.cycles)} limit cycles")
+                  f"{result.to_json()['runs']} points run, {len(result.cycles)} limit cycles", lost)
 
 
-def _write(args: argparse.Namespace, result: Any, device: str, files: tuple[str, str, str], rate: str) -> int:
-    """A sweep's CSV and JSON summary written beside its figure (``files``: figure, CSV, JSON), and
-    its table printed (or the JSON, with ``--json``); the exit status."""
+def _write(args: argparse.Namespace, result: Any, device: str, files: tuple[str, str, str], rate: str,
+           lost: ConfigError | None) -> int:
+    """A sweep's CSV and JSON summary written beside its figure (``files``: figure, CSV, JSON;
+    ``lost``: the figure's error, if it could not be written), and its table printed (or the JSON,
+    with ``--json``); the exit status (:func:`~haptics.cli.args.report`)."""
     figure, csv, summary_file = files
-    result.write_csv(args.out / csv)
+    lost = lost or written(args.out, lambda: result.write_csv(args.out / csv))
     summary = {**result.to_json(), "device": device, "probe_duration_s": args.duration}
-    report(args.out / summary_file, summary,
-           f"{result.table()}\n{figure}, {csv} and {summary_file} in {args.out}/ ({result.elapsed_s:.1f} s, {rate})",
-           as_json=args.json)
-    return 0
+    return report(args.out / summary_file, summary,
+                  f"{result.table()}\n{figure}, {csv} and {summary_file} in {args.out}/ ({result.elapsed_s:.1f} s, "
+                  f"{rate})", as_json=args.json, lost=lost)
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -203,10 +208,9 @@ def _validate(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - start
     summary = {"cases": validation_json(rows), "device": device, "elapsed_s": round(elapsed, 3)}
     worst = max(abs(r.measured_over_bound - 1.0) for r in rows)
-    report(args.out / "validation.json", summary,
-           f"{validation_table(rows)}\nmeasured K_max within {100 * worst:.2f} % of the eigenvalue bound (goal 5 %); "
-           f"validation.json in {args.out}/ ({elapsed:.1f} s)", as_json=args.json)
-    return 0
+    return report(args.out / "validation.json", summary,
+                  f"{validation_table(rows)}\nmeasured K_max within {100 * worst:.2f} % of the eigenvalue bound (goal "
+                  f"5 %); validation.json in {args.out}/ ({elapsed:.1f} s)", as_json=args.json)
 
 
 def _own_device(args: argparse.Namespace) -> bool:
@@ -234,10 +238,10 @@ def _energy(args: argparse.Namespace) -> int:
     out_dir(args.out)
     with progress("energy", len(experiment.sources), "source", stage=experiment.sources[0]) as bar:
         result = _run_energy(experiment, config, bar)
-    write_energy_figure(result, args.out / "energy.png")
-    report(args.out / "energy.json", result.to_json(),
-           f"{result.table()}\nenergy.png and energy.json in {args.out}/ ({result.elapsed_s:.1f} s)", as_json=args.json)
-    return 0
+    lost = written(args.out, lambda: write_energy_figure(result, args.out / "energy.png"))
+    return report(args.out / "energy.json", result.to_json(),
+                  f"{result.table()}\nenergy.png and energy.json in {args.out}/ ({result.elapsed_s:.1f} s)",
+                  as_json=args.json, lost=lost)
 
 
 def _run_energy(experiment: EnergyExperiment, config: DeviceConfig | None, bar: Progress) -> EnergyResult:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from haptics.cli.args import add_device_options, device_config, out_dir, report, seed, speeds
+from haptics.cli.args import add_device_options, device_config, out_dir, report, seed, speeds, written
 from haptics.experiments.progress import progress
 
 __all__ = ["add_parsers"]
@@ -48,8 +48,8 @@ def _velocity_experiment(args: argparse.Namespace) -> int:
     with progress("velocity-experiment", 2, "stage", stage=runs) as bar:
         result = run_velocity_experiment(config, experiment)
         bar.step(then="figures")
-        write_figures(result, args.out)
+        lost = written(args.out, lambda: write_figures(result, args.out))
         bar.step(then="")
-    report(args.out / "results.json", result.to_json(),
-           f"{result.table()}\nfigures and results.json in {args.out}/ ({result.elapsed_s:.1f} s)", as_json=args.json)
-    return 0
+    return report(args.out / "results.json", result.to_json(),
+                  f"{result.table()}\nfigures and results.json in {args.out}/ ({result.elapsed_s:.1f} s)",
+                  as_json=args.json, lost=lost)

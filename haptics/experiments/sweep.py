@@ -9,7 +9,10 @@ depend on what runs them, nor in which order: :func:`run_tasks` returns them in 
   platform can (workers start in milliseconds, with the modules already imported, and a script
   needs no ``if __name__ == "__main__"`` guard), spawned elsewhere. On Linux each worker asks the
   kernel to kill it when its parent dies (``PR_SET_PDEATHSIG``, :mod:`haptics.children`), so no
-  worker outlives a sweep that was killed, however it was killed;
+  worker outlives a sweep that was killed, however it was killed. The workers ignore SIGINT (a
+  terminal's Ctrl-C goes to the whole process group): the sweep's process takes it, and an
+  interrupted sweep, or one whose task failed, cancels the tasks not started and ends its workers
+  instead of waiting for them;
 * ``scheduler="tcp://HOST:PORT"``: submitted to an existing ``dask.distributed`` cluster, for
   sweeps that outgrow one machine (its workers must have this package installed). Dask comes with
   the ``cluster`` extra (``pip install 'haptics[cluster]'``), not with the core install. Before the
@@ -24,11 +27,13 @@ A progress line on stderr (``--progress``) is updated as points complete.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
+import signal
 import socket
 import struct
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -47,6 +52,8 @@ R = TypeVar("R")
 CONNECT_TIMEOUT_S = 5.0
 #: The longest first message a Dask scheduler's greeting may declare, bytes (it is tens).
 _MAX_GREETING = 1 << 16
+#: Whether this platform can block signals (not Windows).
+_CAN_BLOCK = hasattr(signal, "pthread_sigmask")
 
 
 def default_workers() -> int:
@@ -97,14 +104,45 @@ def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], *, workers: int | None =
         return results
     context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
     out: list[Any] = [None] * len(tasks)
-    with ProcessPoolExecutor(max_workers=min(n, len(tasks)), mp_context=context,
-                             initializer=dying_with_this_process()) as pool:
-        futures = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
+    pool = ProcessPoolExecutor(max_workers=min(n, len(tasks)), mp_context=context, initializer=_worker_start,
+                               initargs=(dying_with_this_process(),))
+    try:
+        # the workers start in the first submit: SIGINT blocked meanwhile, so that each starts with it
+        # blocked until it ignores it (a Ctrl-C in between waits in this process, not in a worker)
+        with _sigint_blocked():
+            futures = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
         for future in as_completed(futures):
             out[futures[future]] = future.result()
             if progress is not None:
                 progress.step()
+    except BaseException:  # Ctrl-C, or a task's error: what is left is not waited for
+        pool.shutdown(wait=False, cancel_futures=True)
+        for worker in multiprocessing.active_children():
+            worker.terminate()
+        raise
+    pool.shutdown()
     return out
+
+
+@contextlib.contextmanager
+def _sigint_blocked() -> Iterator[None]:
+    """SIGINT blocked for this thread (and what it forks) inside the block, where the platform can
+    block signals; one that came meanwhile is taken at its end."""
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if _CAN_BLOCK else None
+    try:
+        yield
+    finally:
+        if mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+
+
+def _worker_start(die_with_parent: Callable[[], None]) -> None:
+    """A pool worker's initializer: SIGINT ignored (the sweep's process handles it, and ends the
+    workers), then ``die_with_parent`` (:func:`haptics.children.dying_with_this_process`'s)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if _CAN_BLOCK:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    die_with_parent()
 
 
 def _address(scheduler: object) -> tuple[str, int]:

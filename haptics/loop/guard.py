@@ -28,15 +28,18 @@ def tick_count(duration_s: float, dt_s: float) -> int:
         (key ``duration``) unless ``duration_s`` is a positive number of at least one tick and at
         most :data:`MAX_TICKS`.
     """
-    if not (isinstance(duration_s, int | float) and math.isfinite(duration_s) and duration_s > 0):
+    if isinstance(duration_s, bool) or not (isinstance(duration_s, int | float) and math.isfinite(duration_s)
+                                            and duration_s > 0):
         raise ConfigError("duration", duration_s, "a positive number of seconds")
-    n = round(duration_s / dt_s)
-    if n < 1:
-        raise ConfigError("duration", duration_s, f"at least one tick ({dt_s} s)")
-    if n > MAX_TICKS:
+    ticks = duration_s / dt_s  # a float, compared before it is rounded: 1e308 s is inf ticks
+    if ticks > MAX_TICKS + 0.5:
+        size_GB = duration_s / 1e9 * (400 / dt_s)  # in this order, finite for any finite duration
         raise ConfigError("duration", duration_s, f"at most {MAX_TICKS * dt_s:g} s at a {dt_s:g} s tick ({MAX_TICKS} "
                                                   "ticks: a run keeps every tick's columns in memory, about 400 "
-                                                  f"bytes a tick, {n * 400 / 1e9:.3g} GB for this one)")
+                                                  f"bytes a tick, {size_GB:.3g} GB for this one)")
+    n = round(ticks)
+    if n < 1:
+        raise ConfigError("duration", duration_s, f"at least one tick ({dt_s} s)")
     return n
 
 

@@ -27,7 +27,8 @@ from numpy.typing import NDArray
 
 from estimation import checks
 from estimation.errors import ConfigError
-from haptics.device.config import DeviceConfig
+from haptics.device.config import DeviceConfig, tick_of_rate
+from haptics.device.mechanism import MAX_HANDLE_FRICTION
 from haptics.experiments.progress import Progress, progress_of
 from haptics.experiments.stability.theory import max_stable_stiffness, max_stiffness_at_rate
 from haptics.experiments.stability.zwidth import (
@@ -54,9 +55,13 @@ class ValidationCase:
     rate_Hz: float
 
     def __post_init__(self) -> None:
+        # a handle's damping and a tick the simulation takes, as every device's
         checks.positive("physical_damping_Nms_rad", self.physical_damping_Nms_rad)
-        checks.positive("rate_Hz", self.rate_Hz)
-        checks.finite("damping_Nms_rad", self.damping_Nms_rad)
+        checks.between("physical_damping_Nms_rad", self.physical_damping_Nms_rad, 0.0, MAX_HANDLE_FRICTION,
+                       "a handle's viscous damping, N m s/rad")
+        tick_of_rate("rate_Hz", self.rate_Hz)
+        checks.between("damping_Nms_rad", self.damping_Nms_rad, -MAX_HANDLE_FRICTION, MAX_HANDLE_FRICTION,
+                       "a wall's damping, N m s/rad")
         if not self.damping_Nms_rad > -self.physical_damping_Nms_rad:
             raise ConfigError("damping_Nms_rad", self.damping_Nms_rad,
                               f"B > -b = {-self.physical_damping_Nms_rad:g} N m s/rad (at B <= -b no K is stable)")
@@ -71,7 +76,9 @@ def validation_cases(rates_Hz: tuple[float, ...] = (1000.0, 2000.0),
     Raises
     ------
     ConfigError
-        For a rate or damping that is not > 0, or a ratio that is not > -1.
+        For a rate outside the ticks a device takes (1 Hz to 100 kHz), a damping that is not > 0 or
+        past a handle's (:data:`~haptics.device.mechanism.MAX_HANDLE_FRICTION`, as B), or a ratio
+        that is not > -1.
     """
     for r in damping_ratios:
         checks.finite("damping_ratio", r)

@@ -55,6 +55,7 @@ from estimation import checks
 from estimation.errors import ConfigError
 from haptics.device.config import DeviceConfig
 from haptics.device.hand import AngleStep, HandParams, Intent, Push
+from haptics.device.mechanism import MAX_HANDLE_FRICTION
 from haptics.device.sensors import AnalogSensorParams, EncoderParams
 from haptics.loop.params import LoopParams
 from haptics.loop.passivity import PassivityParams
@@ -228,7 +229,8 @@ def ideal_device(physical_damping_Nms_rad: float, tick_s: float = 1e-3,
     N m s/rad), ten physics steps per tick of ``tick_s``, :func:`idealise`-d: its inertias and
     transmission are kept.
     """
-    checks.non_negative("physical_damping_Nms_rad", physical_damping_Nms_rad)
+    checks.between("physical_damping_Nms_rad", physical_damping_Nms_rad, 0.0, MAX_HANDLE_FRICTION,
+                   "a handle's viscous damping, N m s/rad")
     checks.positive("tick_s", tick_s)
     base = base or DeviceConfig()
     return idealise(dataclasses.replace(

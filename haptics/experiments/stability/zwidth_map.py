@@ -35,14 +35,22 @@ from haptics.experiments.progress import Progress, progress_of
 from haptics.experiments.stability.zwidth import PROBES, PointResult, PointTask, ProbeParams, Verdict, run_point
 from haptics.experiments.sweep import run_tasks
 
-__all__ = ["Grid", "ZWidthMap", "check_sweep", "grid_tasks", "parse_grid", "sweep"]
+__all__ = ["B_RANGE", "K_RANGE", "MAX_GRID_POINTS", "Grid", "ZWidthMap", "check_sweep", "grid_tasks", "parse_grid",
+           "sweep"]
 
 _GRID_FORM = "K_LOW:K_HIGH:N_K,B_LOW:B_HIGH:N_B (N m/rad, N m s/rad; 0 < K_LOW < K_HIGH, B_LOW < B_HIGH, N >= 2)"
+#: The range of a grid's K, N m/rad, and of its B, N m s/rad: any wall a device renders, and torques
+#: that stay finite at any angle and speed.
+K_RANGE = (1e-6, 1e6)
+B_RANGE = (-1e3, 1e3)
+#: The most points of a grid (N_K x N_B), for each source: each is two probes of the wall.
+MAX_GRID_POINTS = 100_000
 
 
 @dataclass(frozen=True, kw_only=True)
 class Grid:
-    """The swept plane: K log-spaced (N m/rad), B linear (N m s/rad)."""
+    """The swept plane: K log-spaced (N m/rad), B linear (N m s/rad), within :data:`K_RANGE` and
+    :data:`B_RANGE`, at most :data:`MAX_GRID_POINTS` points."""
 
     k_low_Nm_rad: float = 0.01
     k_high_Nm_rad: float = 10.0
@@ -58,6 +66,16 @@ class Grid:
               and all(isinstance(n, int) and not isinstance(n, bool) and n >= 2 for n in (self.n_k, self.n_b)))
         if not ok:
             raise ConfigError("grid", self.spec(), _GRID_FORM)
+        if not (K_RANGE[0] <= self.k_low_Nm_rad and self.k_high_Nm_rad <= K_RANGE[1]
+                and B_RANGE[0] <= self.b_low_Nms_rad and self.b_high_Nms_rad <= B_RANGE[1]):
+            raise ConfigError("grid", self.spec(), f"K from {K_RANGE[0]:g} to {K_RANGE[1]:g} N m/rad and B from "
+                                                   f"{B_RANGE[0]:g} to {B_RANGE[1]:g} N m s/rad (walls whose torques "
+                                                   "stay finite numbers)")
+        points = self.n_k * self.n_b
+        if points > MAX_GRID_POINTS:
+            raise ConfigError("grid", self.spec(), f"at most {MAX_GRID_POINTS} points, N_K x N_B (this one has "
+                                                   f"{points:.3g}, each two probes of the wall: {2 * points:.3g} "
+                                                   "probes a source)")
 
     def spec(self) -> str:
         """The grid as the command line writes it."""
@@ -97,8 +115,8 @@ def parse_grid(text: str) -> Grid:
     try:
         return Grid(k_low_Nm_rad=values[0], k_high_Nm_rad=values[1], n_k=values[2], b_low_Nms_rad=values[3],
                     b_high_Nms_rad=values[4], n_b=values[5])
-    except ConfigError:
-        raise ConfigError("grid", text, _GRID_FORM) from None
+    except ConfigError as error:  # the text as given, and what the grid expected of it
+        raise ConfigError("grid", text, error.expected) from None
 
 
 @dataclass

@@ -55,9 +55,15 @@ from haptics.device.config import DeviceConfig
 from haptics.device.driver import DriverParams, PwmBridge
 from haptics.device.hand import HandParams, Sinusoid, SpeedHold
 from haptics.device.simulated import SimulatedDevice
+from haptics.loop.guard import MAX_TICKS
 
 #: The dynamometer's damping in units of the motor's back-EMF damping K^2/R (module docstring).
 DYNAMOMETER_FACTOR = 100.0
+#: The slowest and the fastest held speed, rev/s (3.6 degrees a second; 60 000 rpm, past the
+#: no-load speed of small motors).
+SPEED_RANGE_REV_S = (1e-3, 1e3)
+#: The fewest ticks scored at a held speed (the bias's standard error is from 10 batches of them).
+MIN_HOLD_TICKS = 10
 
 __all__ = ["DYNAMOMETER_FACTOR", "Variant", "VelocityExperiment", "VelocityResult", "default_variants",
            "describe_variant", "dynamometer", "hold_tolerance_rad_s", "run_velocity_experiment"]
@@ -180,9 +186,11 @@ class VelocityExperiment:
     Attributes
     ----------
     speeds_rev_s : tuple of float
-        Held motor speeds, rev/s (each > 0).
+        Held motor speeds, rev/s (each within :data:`SPEED_RANGE_REV_S`).
     settle_s, hold_s : float
-        Time to settle at each speed, then time scored, s.
+        Time to settle at each speed, then time scored, s (at least :data:`MIN_HOLD_TICKS` ticks).
+        Every run is kept for the figures: all of them together are at most
+        :data:`~haptics.loop.guard.MAX_TICKS` ticks (:func:`run_velocity_experiment` checks it).
     load_frequencies_Hz : tuple of float
         Frequencies of the dynamometer's speed swings about 1 rev/s (scored like the sinusoids), Hz.
     load_amplitude_rad_s : float
@@ -218,7 +226,7 @@ class VelocityExperiment:
         if not self.speeds_rev_s:
             raise ConfigError("speeds_rev_s", self.speeds_rev_s, "at least one speed")
         for s in self.speeds_rev_s:
-            checks.positive("speeds_rev_s", s)
+            checks.between("speeds_rev_s", s, *SPEED_RANGE_REV_S, "a motor's speed, rev/s")
         checks.non_negative("settle_s", self.settle_s)
         checks.positive("hold_s", self.hold_s)
         for f in self.sine_frequencies_Hz:
@@ -478,12 +486,42 @@ def delay_s(estimate: NDArray[np.float64], truth: NDArray[np.float64], dt_s: flo
     return float(lags[k] + frac) * dt_s
 
 
+def _check_size(experiment: VelocityExperiment, dt: float) -> None:
+    """Refuse, before anything is allocated, a hold shorter than :data:`MIN_HOLD_TICKS` ticks or runs
+    longer than :data:`~haptics.loop.guard.MAX_TICKS` ticks in all (every run is kept for the figures:
+    its samples, its true speed and each variant's estimate)."""
+    e = experiment
+    assert e.variants is not None
+    if e.hold_s / dt < MIN_HOLD_TICKS:
+        raise ConfigError("hold_s", e.hold_s, f"at least {MIN_HOLD_TICKS} ticks, {MIN_HOLD_TICKS * dt:g} s at a {dt:g} "
+                                              "s tick (the bias's standard error is from 10 batches of them)")
+    # ticks as floats, compared before anything is rounded: a hold of 1e308 s is inf ticks
+    if (e.settle_s + e.hold_s) / dt > MAX_TICKS:
+        raise ConfigError("hold_s", e.hold_s, f"at most {MAX_TICKS * dt - e.settle_s:g} s at a {dt:g} s tick (a held "
+                                              f"speed's run is kept for the figures, at most {MAX_TICKS} ticks)")
+    ticks = (len(e.speeds_rev_s) * (e.settle_s + e.hold_s)
+             + (len(e.load_frequencies_Hz) + len(e.sine_frequencies_Hz)) * e.sine_duration_s) / dt
+    if ticks > MAX_TICKS:
+        per_tick = 8 * (len(dataclasses.fields(SampleBlock)) + 1 + len(e.variants))
+        raise ConfigError("speeds_rev_s", e.speeds_rev_s,
+                          f"{len(e.speeds_rev_s)} speeds' runs of at most {MAX_TICKS} ticks in all at a {dt:g} s tick, "
+                          f"kept for the figures (held {e.settle_s + e.hold_s:g} s each: {ticks:.3g} ticks, about "
+                          f"{ticks * per_tick / 1e9:.3g} GB at {per_tick} bytes a tick)")
+
+
 def run_velocity_experiment(config: DeviceConfig, experiment: VelocityExperiment | None = None) -> VelocityResult:
     """Run the experiment on a bench version of ``config``: its hand replaced by the
-    dynamometer (held speeds) or by nothing (sinusoids), its driver in voltage mode."""
+    dynamometer (held speeds) or by nothing (sinusoids), its driver in voltage mode.
+
+    Raises
+    ------
+    ConfigError
+        For a hold too short, or runs too long to be kept (:func:`_check_size`).
+    """
     experiment = experiment or VelocityExperiment()
     if experiment.variants is None:
         experiment = dataclasses.replace(experiment, variants=config.variants or default_variants())
+    _check_size(experiment, config.simulation.tick_s)
     started = time.perf_counter()
     bench = dataclasses.replace(
         config, hand=None,
