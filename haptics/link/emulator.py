@@ -153,12 +153,16 @@ class BoardParams:
             raise ConfigError("watchdog_s", self.watchdog_s, "whole milliseconds from 0.001 to 65.535 s")
         if self.link_path is not None:
             object.__setattr__(self, "link_path", Path(self.link_path))
-            if not self.link_path.parent.is_dir():
-                raise ConfigError("link", str(self.link_path), "a path in an existing directory")
-            if self.link_path.exists() and not self.link_path.is_symlink():
-                # a file, a directory: the user's, never replaced nor removed
-                raise ConfigError("link", str(self.link_path), "a free path or a symbolic link (this is an existing "
-                                                               "file or directory, which the emulator would replace)")
+            try:
+                if not self.link_path.parent.is_dir():
+                    raise ConfigError("link", str(self.link_path), "a path in an existing directory")
+                if self.link_path.exists() and not self.link_path.is_symlink():
+                    # a file, a directory: the user's, never replaced nor removed
+                    raise ConfigError("link", str(self.link_path), "a free path or a symbolic link (this is an "
+                                      "existing file or directory, which the emulator would replace)")
+            except OSError as error:  # a name too long for the file system, a loop of links
+                raise ConfigError("link", str(self.link_path), f"a path the file system takes ({error.strerror})"
+                                  ) from None
 
 
 def _adc(name: str, sensor: AnalogSensorParams) -> tuple[float, float, float]:

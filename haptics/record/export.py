@@ -545,8 +545,11 @@ def check_output(path: str | Path) -> str:
                           f"{', '.join(FORMATS)}")
     beside = {".parquet": [events_path(path)], ".csv": [events_path(path), properties_path(path)]}
     for out in (path, *beside.get(suffix, [])):
-        if out.exists() and not out.is_file():
-            raise ExportError(f"{out}: cannot write it (not a regular file: a directory, a device or a pipe)")
+        try:
+            if out.exists() and not out.is_file():
+                raise ExportError(f"{out}: cannot write it (not a regular file: a directory, a device or a pipe)")
+        except OSError as error:  # a name too long for the file system, a loop of links
+            raise ExportError(f"{out}: cannot write it ({error.strerror})") from None
     module = FORMATS[suffix][1]
     if module is not None:
         _import(module, suffix)

@@ -138,12 +138,16 @@ class RecordingParams:
         object.__setattr__(self, "path", path)
         if not str(self.path) or path.name in ("", ".", ".."):
             raise ConfigError("record", str(self.path), "a file name")
-        if path.exists() and not path.is_file():
-            raise ConfigError("record", str(path), "a regular file (this is a directory, a device or a pipe)")
-        if not path.parent.is_dir():
-            raise ConfigError("record", str(path), "a file in an existing directory")
-        if not os.access(path.parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-            raise ConfigError("record", str(path), "a file this process may write")
+        try:
+            exists = path.exists()
+            if exists and not path.is_file():
+                raise ConfigError("record", str(path), "a regular file (this is a directory, a device or a pipe)")
+            if not path.parent.is_dir():
+                raise ConfigError("record", str(path), "a file in an existing directory")
+            if not os.access(path.parent, os.W_OK) or (exists and not os.access(path, os.W_OK)):
+                raise ConfigError("record", str(path), "a file this process may write")
+        except OSError as error:  # a name too long for the file system, a loop of links
+            raise ConfigError("record", str(path), f"a path the file system takes ({error.strerror})") from None
         checks.positive("flush_interval_s", self.flush_interval_s)
         checks.integer_at_least("pose_every", self.pose_every, 1)
 

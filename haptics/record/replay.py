@@ -175,10 +175,13 @@ def read_recording(path: str | Path) -> Recording:
         In one line naming the file (and the sidecar, when its prefix does not read either).
     """
     path = Path(path)
-    if path.exists() and not path.is_file():
-        raise ReplayError(f"{path}: not a recording file (a directory, a device or a pipe)")
-    if not path.is_file():
-        raise ReplayError(f"{path}: no such file")
+    try:
+        if path.exists() and not path.is_file():
+            raise ReplayError(f"{path}: not a recording file (a directory, a device or a pipe)")
+        if not path.is_file():
+            raise ReplayError(f"{path}: no such file")
+    except OSError as error:  # a name too long for the file system, a loop of links
+        raise ReplayError(f"{path}: not a path the file system takes ({error.strerror})") from None
     flushed = read_sidecar(path)
     try:
         return _read(path, path)

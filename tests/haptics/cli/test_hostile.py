@@ -260,3 +260,22 @@ def test_a_sidecar_that_cannot_be_written_leaves_no_temporary_and_releases_the_f
     sidecar_path(path).rmdir()
     record(path, 0.2)  # in the same process: the failed recorder holds no lock
     assert read_recording(path).ticks == 200
+
+
+#: A file name past the file system's NAME_MAX (255 bytes on Linux): stat raises ENAMETOOLONG.
+LONG = "x" * 300
+
+
+@pytest.mark.parametrize("args", [
+    ["replay", LONG], ["export", LONG, "--to", "out.csv"], ["export", "{rrd}", "--to", LONG + ".csv"],
+    ["run", "wall", "--duration", "0.01", "--record", LONG], ["emulate", "wall", "--link", LONG],
+], ids=["replay", "export-file", "export-to", "run-record", "emulate-link"])
+def test_a_name_too_long_for_the_file_system_is_one_line(args, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    rrd = tmp_path / "w.rrd"
+    if "{rrd}" in args:
+        assert main(["run", "wall", "--duration", "0.05", "--record", str(rrd)]) == 0
+        capsys.readouterr()
+    code = main([str(rrd) if a == "{rrd}" else a for a in args])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("haptics: error: ") and "File name too long" in err[0]

@@ -62,7 +62,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Collection, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -338,17 +338,8 @@ _PATHS = ("", ".", "/", "/dev/full", "/dev/null", "/dev/zero", "/proc/self", "/p
           "{here}/loop", "{here}/file.txt/out", "x" * 300, "\udcff", "-", "~")
 
 
-#: Paths that still end in a traceback in the recording's reader, writer and export and in the
-#: board emulator (their packages' own work, haptics/record and haptics/link): drawn for every
-#: other option, not for these, by command and option (a name too long for the file system:
-#: ``Path.exists`` and ``Path.is_file`` raise ENAMETOOLONG). An entry goes once its code refuses
-#: the path in one line.
-_KNOWN: dict[tuple[str, str], set[str]] = {(command, option): {"x" * 300} for command, option in (
-    ("replay", "file"), ("export", "file"), ("export", "--to"), ("run", "--record"), ("emulate", "--link"))}
-
-
-def _path_text(known: Collection[str] = ()) -> st.SearchStrategy[str]:
-    return st.one_of(st.sampled_from([p for p in _PATHS if p not in known]), st.text(alphabet="ab./-~", max_size=8))
+def _path_text() -> st.SearchStrategy[str]:
+    return st.one_of(st.sampled_from(_PATHS), st.text(alphabet="ab./-~", max_size=8))
 
 
 def _joined(part: st.SearchStrategy[str], sep: str, max_size: int = 4) -> st.SearchStrategy[str]:
@@ -390,7 +381,7 @@ def _texts(command: str, action: argparse.Action) -> st.SearchStrategy[str]:
     if action.choices:
         return st.one_of(st.sampled_from(list(action.choices)), _text())
     if action.type is Path:
-        return _path_text(_KNOWN.get((command, name), set()))
+        return _path_text()
     if action.type is not None:
         return _number_text()
     return _text()
