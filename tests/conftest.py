@@ -1,11 +1,22 @@
-"""Shared fixtures: seeded sample runs for the estimator tests."""
+"""Shared fixtures: seeded sample runs for the estimator tests; Ctrl-C as a terminal gives it."""
 
 from __future__ import annotations
+
+import signal
 
 import numpy as np
 import pytest
 
 from estimation import EstimatorSetup, SampleBlock
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """SIGINT back to Python's own handler when the suite was started with it ignored (the
+    background of a non-interactive shell ignores it, and a process keeps an ignored signal
+    across exec): the commands the tests start must see a Ctrl-C as a terminal's, and an ignored
+    SIGINT is inherited, a handled one is reset to the default in the child."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture
