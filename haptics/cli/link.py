@@ -64,8 +64,8 @@ def _emulate(args: argparse.Namespace) -> int:
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         with RealtimeSession(rt) as session:
-            for key, why in session.refused.items():
-                print(f"haptics: warning: {key} not applied: {why}", file=sys.stderr)
+            for line in session.refusals():
+                print(f"haptics: warning: {line}", file=sys.stderr)
             port = board.open()
             print(f"port: {port}", flush=True)
             logic = "firmware C core" if args.firmware else "Python"

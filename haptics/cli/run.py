@@ -275,9 +275,7 @@ def _run_realtime(args: argparse.Namespace, sc: Any, config: Any, params: Any, l
     report["calibration"] = {"tick_mean_us": calibration.tick_mean_us, "per_tick_us": round(calibration.per_tick_us, 3),
                              "spin_margin_us": calibration.spin_margin_us,
                              "wakeup_p99_us": calibration.wakeup_p99_us, "holds": calibration.holds}
-    for key, why in report["refused"].items():
-        print(f"haptics: warning: {key} not applied: {why}", file=sys.stderr)
-    for warning in report["warnings"]:
+    for warning in session.refusals() + report["warnings"]:
         print(f"haptics: warning: {warning}", file=sys.stderr)
     return result, report
 

@@ -185,6 +185,10 @@ class RealtimeSession:
             os.sched_setscheduler(0, policy, os.sched_param(priority))
             self._policy = None
 
+    def refusals(self) -> list[str]:
+        """One line per setting refused (with ``best_effort``): ``KEY not applied: WHY``."""
+        return [f"{key} not applied: {why}" for key, why in self.refused.items()]
+
     def report(self, duty: float | None = None) -> dict[str, Any]:
         """What was in force, what was refused, and warnings.
 
